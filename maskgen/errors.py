@@ -1,0 +1,37 @@
+"""One root error; each subclass also inherits the built-in it refines.
+
+The CLI maps any :class:`MaskgenError` to one line on stderr and exit code 2
+(bad input) or 3 (a check that ran and failed is reported by the command itself).
+"""
+
+
+class MaskgenError(Exception):
+    """Root of every error maskgen raises on purpose."""
+
+
+class MaterialError(MaskgenError, ValueError):
+    """Stretches for which no compatible interface exists, or out-of-range values."""
+
+
+class PatternError(MaskgenError, ValueError):
+    """Pattern parameters outside their allowed range."""
+
+
+class GeometryError(MaskgenError, ValueError):
+    """Geometry that cannot be built or read (self-intersection, empty, degenerate)."""
+
+
+class RenderError(MaskgenError, ValueError):
+    """Rendering options outside their allowed range."""
+
+
+class OutputExistsError(MaskgenError, FileExistsError):
+    """An output file exists and overwriting was not asked for."""
+
+
+class TemplateError(MaskgenError, ValueError):
+    """A template file with unknown keys or ill-typed values."""
+
+
+class FileFormatError(MaskgenError, ValueError):
+    """An input file that cannot be parsed as the format it claims."""

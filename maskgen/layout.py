@@ -1,0 +1,240 @@
+"""The on/off layout: the one object patterns produce and renderers, the checker
+and (later) the relaxer consume.
+
+Geometry is shapely, in millimetres in the sample plane, y up.  The director is
+uniform (a monodomain) at ``director_rad`` to the x axis.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+import shapely
+from shapely.geometry import MultiPolygon, Polygon
+from shapely.geometry.base import BaseGeometry
+
+from maskgen.errors import GeometryError
+from maskgen.material import Material
+
+
+def as_multipolygon(geom: BaseGeometry) -> MultiPolygon:
+    """Polygonal part of ``geom`` as a MultiPolygon (points and lines dropped)."""
+    if geom.is_empty:
+        return MultiPolygon()
+    if isinstance(geom, Polygon):
+        return MultiPolygon([geom])
+    if isinstance(geom, MultiPolygon):
+        return geom
+    polys = [g for g in getattr(geom, "geoms", []) if isinstance(g, Polygon) and not g.is_empty]
+    out = []
+    for g in getattr(geom, "geoms", []):
+        if isinstance(g, MultiPolygon):
+            out.extend(g.geoms)
+    return MultiPolygon(polys + out)
+
+
+@dataclass(frozen=True)
+class Tip:
+    """A pattern vertex where the activated metric concentrates Gauss curvature.
+
+    ``angle_rad`` is the angular deficit (> 0: a cone, positive K) or, when
+    negative, minus the surplus (an anti-cone, negative K), in rad.
+    """
+
+    x_mm: float
+    y_mm: float
+    angle_rad: float
+
+    @property
+    def sign(self) -> int:
+        return 1 if self.angle_rad > 0 else -1
+
+    @property
+    def kind(self) -> str:
+        return "deficit" if self.angle_rad > 0 else "surplus"
+
+    def as_dict(self) -> dict:
+        return {
+            "x_mm": self.x_mm,
+            "y_mm": self.y_mm,
+            "angle_rad": self.angle_rad,
+            "angle_deg": math.degrees(self.angle_rad),
+            "sign": self.sign,
+            "kind": self.kind,
+        }
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Lit regions of a sheet with a uniform director.
+
+    Parameters
+    ----------
+    name : str
+        Pattern name (``cone``, ``anticone``, ``array``, ``bistrip``, ``snap``, ...).
+    sheet : Polygon
+        Reference sheet outline, mm.
+    lit : MultiPolygon
+        Regions to illuminate, mm; a subset of ``sheet``.
+    material : Material
+        The ``lambda_par``, ``nu`` the interfaces were snapped for.
+    director_rad : float
+        Director angle to the x axis, rad (0: along x).
+    params : mapping
+        The builder's own parameters, for provenance.
+    predictions : mapping
+        Predicted quantities (Omega, isometry heights, ...), plain numbers.
+    tips : tuple of Tip
+        Interior pattern vertices carrying curvature.
+    compatible : bool
+        False for layouts deliberately built with incompatible interfaces (the
+        straight bi-strip join), so reports can say so.
+    """
+
+    name: str
+    sheet: Polygon
+    lit: MultiPolygon
+    material: Material
+    director_rad: float = 0.0
+    params: Mapping[str, Any] = field(default_factory=dict)
+    predictions: Mapping[str, Any] = field(default_factory=dict)
+    tips: tuple[Tip, ...] = ()
+    compatible: bool = True
+    notes: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.sheet, Polygon) or self.sheet.is_empty:
+            raise GeometryError("sheet must be a non-empty polygon")
+        if not self.sheet.is_valid:
+            raise GeometryError(f"sheet polygon is invalid: {shapely.is_valid_reason(self.sheet)}")
+        lit = as_multipolygon(self.lit)
+        if not lit.is_valid:
+            raise GeometryError(f"lit region is invalid: {shapely.is_valid_reason(lit)}")
+        outside = lit.difference(self.sheet).area
+        if outside > 1e-9 * self.sheet.area:
+            raise GeometryError(f"lit region extends {outside:.3g} mm^2 outside the sheet")
+        object.__setattr__(self, "lit", lit)
+
+    # -- derived geometry --------------------------------------------------------
+    @property
+    def dark(self) -> MultiPolygon:
+        return as_multipolygon(self.sheet.difference(self.lit))
+
+    @property
+    def size_mm(self) -> float:
+        x0, y0, x1, y1 = self.sheet.bounds
+        return max(x1 - x0, y1 - y0)
+
+    @property
+    def tolerance_mm(self) -> float:
+        """Geometric tolerance for 'on the sheet edge' tests: 1e-9 of the sheet size."""
+        return 1e-9 * self.size_mm
+
+    def to_director_frame(self, vectors: np.ndarray) -> np.ndarray:
+        """Rotate ``(N, 2)`` vectors (mm) so the director is along +x."""
+        c, s = math.cos(self.director_rad), math.sin(self.director_rad)
+        v = np.asarray(vectors, float).reshape(-1, 2)
+        return np.column_stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]])
+
+    def interfaces(self) -> np.ndarray:
+        """Lit/dark interface segments: lit boundary edges not on the sheet edge.
+
+        Returns ``(N, 2, 2) float64``: segment k runs from ``[k, 0]`` to ``[k, 1]`` (mm).
+        """
+        return interface_segments(self.lit, self.sheet, self.tolerance_mm)
+
+    def metadata(self) -> dict:
+        """Provenance: what a lab needs to reproduce this layout."""
+        return {
+            "pattern": self.name,
+            "params": dict(self.params),
+            "material": self.material.describe(),
+            "director_deg": math.degrees(self.director_rad),
+            "compatible_by_design": self.compatible,
+            "notes": list(self.notes),
+        }
+
+
+def ring_segments(geom: BaseGeometry) -> np.ndarray:
+    """All edges of every ring of a (multi)polygon, ``(N, 2, 2) float64`` (mm)."""
+    segs = []
+    for poly in as_multipolygon(geom).geoms:
+        for ring in (poly.exterior, *poly.interiors):
+            xy = np.asarray(ring.coords)
+            if len(xy) >= 2:
+                segs.append(np.stack([xy[:-1], xy[1:]], axis=1))
+    if not segs:
+        return np.zeros((0, 2, 2))
+    segs = np.concatenate(segs)
+    keep = np.any(segs[:, 0] != segs[:, 1], axis=1)  # drop repeated points
+    return segs[keep]
+
+
+def interface_segments(lit: BaseGeometry, sheet: Polygon, tol: float) -> np.ndarray:
+    """Edges of ``lit`` whose two ends and midpoint do not all lie on the sheet edge."""
+    segs = ring_segments(lit)
+    if len(segs) == 0:
+        return segs
+    edge = sheet.boundary
+    probes = np.concatenate([segs[:, 0], segs[:, 1], segs.mean(axis=1)])
+    d = shapely.distance(shapely.points(probes), edge).reshape(3, -1)
+    on_edge = np.all(d <= tol, axis=0)
+    return segs[~on_edge]
+
+
+def find_tips(lit: BaseGeometry, sheet: Polygon, material: Material,
+              director_rad: float = 0.0, min_angle_rad: float = 1e-9) -> tuple[Tip, ...]:
+    """Interior interface vertices with a non-zero angular deficit.
+
+    For each vertex, the lit sectors between its incident interface edges are mapped
+    through the activated metric ``diag(lam_par, lam_perp)`` (director frame); the
+    deficit is minus the total change of their angles (PHYSICS.md section 3).  This is
+    geometry, independent of the closed-form Omega it is tested against.
+    """
+    size = max(sheet.bounds[2] - sheet.bounds[0], sheet.bounds[3] - sheet.bounds[1])
+    tol = 1e-9 * size
+    segs = interface_segments(lit, sheet, tol)
+    if len(segs) == 0:
+        return ()
+    ends = segs.reshape(-1, 2)
+    # group coincident vertices (same float values) -- library patterns share them exactly
+    key = np.round(ends / (tol * 10)).astype(np.int64)
+    uniq, inverse = np.unique(key, axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    interior = shapely.distance(shapely.points(ends), sheet.boundary) > tol
+    c, s = math.cos(director_rad), math.sin(director_rad)
+    rot = np.array([[c, s], [-s, c]])
+    tips = []
+    lit_prepared = lit
+    shapely.prepare(lit_prepared)
+    for u in range(len(uniq)):
+        idx = np.flatnonzero(inverse == u)
+        if not interior[idx[0]]:
+            continue
+        p = ends[idx[0]]
+        others = ends[idx ^ 1]  # the other end of each incident segment
+        dirs = others - p
+        ang = np.sort(np.mod(np.arctan2(dirs[:, 1], dirs[:, 0]), 2 * np.pi))
+        ang = ang[np.concatenate([[True], np.diff(ang) > 1e-12])]
+        if len(ang) < 2:
+            continue
+        nxt = np.roll(ang, -1)
+        span = np.mod(nxt - ang, 2 * np.pi)
+        span[span == 0] = 2 * np.pi
+        mid = ang + span / 2
+        r = 1e-6 * size
+        probe = p + r * np.column_stack([np.cos(mid), np.sin(mid)])
+        is_lit = shapely.contains_xy(lit_prepared, probe[:, 0], probe[:, 1])
+        if not is_lit.any():
+            continue
+        u1 = np.column_stack([np.cos(ang), np.sin(ang)])[is_lit] @ rot.T
+        u2 = np.column_stack([np.cos(nxt), np.sin(nxt)])[is_lit] @ rot.T
+        change = material.sector_angle_change(u1, u2)
+        # a lit sector of exactly 2 pi never occurs at an interface vertex
+        deficit = -float(change.sum())
+        if abs(deficit) > min_angle_rad:
+            tips.append(Tip(float(p[0]), float(p[1]), deficit))
+    tips.sort(key=lambda t: (t.y_mm, t.x_mm))
+    return tuple(tips)

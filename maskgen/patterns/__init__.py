@@ -1,0 +1,10 @@
+"""Pattern library: pure functions returning a :class:`maskgen.layout.Layout`.
+
+Every lit/dark interface is snapped to the compatible angle of the material the
+pattern is built for (PHYSICS.md sections 2-3); the director is along x.
+"""
+from maskgen.patterns.bistrip import bistrip
+from maskgen.patterns.cone import anticone, array, cone
+from maskgen.patterns.snap import snap, snap_polyline
+
+__all__ = ["anticone", "array", "bistrip", "cone", "snap", "snap_polyline"]

@@ -1,0 +1,123 @@
+"""Bi-strip: a strip lit on one side of a join across the director (PHYSICS.md sec. 3).
+
+The strip runs along the director (x), ``length`` x ``width`` mm, centred at the
+origin; the join crosses it along y at x = 0 and the side ``lit_side`` is lit::
+
+    zigzag join (teeth = 3)            straight join (incompatible)
+    +------\\--------+                  +-------|-------+
+    | dark  >  lit  |                  | dark  |  lit  |
+    |      /        |                  |       |       |
+    +-----<---------+                  +-------|-------+
+
+Zig-zag segments alternate between +theta and -theta to the director, with tooth
+pitch ``p`` along y and amplitude ``p / (2 gamma)`` along x: compatible, with tips of
+deficit +Omega/2 where the join points into the lit side and surplus where it points
+into the dark side.  The straight join changes length by lambda_perp on activation: it
+has no isometry, and the layout says so (``compatible=False``).
+"""
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from shapely.geometry import Polygon, box
+
+from maskgen.errors import PatternError
+from maskgen.layout import Layout, find_tips
+from maskgen.material import Material
+from maskgen.patterns._checks import positive_count, positive_length
+
+
+def zigzag_join(width: float, pitch: float, gamma: float) -> np.ndarray:
+    """Vertices ``(K, 2) float64`` of a zig-zag from y = -width/2 to +width/2 about x = 0.
+
+    Teeth of ``pitch`` mm along y; a partial last tooth is cut at the edge along its
+    own (compatible) direction.
+    """
+    if math.isinf(gamma):  # nu = 0: theta = 90 deg, the straight join is the compatible one
+        return np.array([[0.0, -width / 2], [0.0, width / 2]])
+    half_amp = pitch / (4 * gamma)
+    n_half = math.ceil(width / (pitch / 2) - 1e-9)
+    k = np.arange(n_half + 1)
+    y = -width / 2 + k * (pitch / 2)
+    x = np.where(k % 2 == 0, -half_amp, half_amp)
+    if y[-1] > width / 2:  # cut the last segment where it meets the edge
+        t = (width / 2 - y[-2]) / (y[-1] - y[-2])
+        x[-1] = x[-2] + t * (x[-1] - x[-2])
+        y[-1] = width / 2
+    y[-1] = width / 2
+    return np.column_stack([x, y])
+
+
+def bistrip(*, lam_par: float = 0.9, nu: float = 0.5, length: float = 40.0,
+            width: float = 10.0, join: Literal["zigzag", "straight"] = "zigzag",
+            teeth: int | None = 4, pitch: float | None = None,
+            lit_side: Literal["right", "left"] = "right") -> Layout:
+    """Bi-strip with a zig-zag (compatible) or straight (incompatible) join.
+
+    Parameters
+    ----------
+    lam_par, nu : float
+        Material the join is snapped for.
+    length : float
+        Strip length along the director, mm.
+    width : float
+        Strip width across the director (the join's span), mm.
+    join : {"zigzag", "straight"}
+    teeth : int, optional
+        Whole teeth across the width (pitch = width / teeth).
+    pitch : float, optional
+        Tooth pitch along y, mm; overrides ``teeth`` (a partial last tooth is cut).
+    lit_side : {"right", "left"}
+        Which half (x > 0 or x < 0) is lit.
+    """
+    material = Material(lam_par, nu)
+    length = positive_length("length", length)
+    width = positive_length("width", width)
+    if join not in ("zigzag", "straight"):
+        raise PatternError(f"join={join!r} must be 'zigzag' or 'straight'")
+    if lit_side not in ("right", "left"):
+        raise PatternError(f"lit_side={lit_side!r} must be 'right' or 'left'")
+    if pitch is not None:
+        pitch = positive_length("pitch", pitch, upper=width)
+    else:
+        teeth = positive_count("teeth", 4 if teeth is None else teeth, upper=10_000)
+        pitch = width / teeth
+    gamma = material.gamma
+    sheet = box(-length / 2, -width / 2, length / 2, width / 2)
+    params = {"lambda_par": lam_par, "nu": nu, "length_mm": length, "width_mm": width,
+              "join": join, "pitch_mm": pitch, "lit_side": lit_side}
+    if join == "zigzag":
+        params["teeth"] = width / pitch
+        line = zigzag_join(width, pitch, gamma)
+        amplitude = float(np.ptp(line[:, 0]))
+        if amplitude >= length / 2:
+            raise PatternError(
+                f"pitch={pitch:g} mm gives a zig-zag {amplitude:g} mm deep, more than half "
+                f"the strip length {length:g} mm; use more teeth (pitch <= "
+                f"{length * gamma:g} mm)"
+            )
+    else:
+        line = np.array([[0.0, -width / 2], [0.0, width / 2]])
+    end = length / 2 if lit_side == "right" else -length / 2
+    ring = [*map(tuple, line), (end, width / 2), (end, -width / 2)]
+    lit = Polygon(ring)
+    if not lit.is_valid:
+        lit = lit.buffer(0)
+    tips = find_tips(lit, sheet, material)
+    omega = material.cone_deficit_rad
+    predictions = {
+        "omega_rad": omega,
+        "omega_deg": math.degrees(omega),
+        "tip_angle_rad": omega / 2 if join == "zigzag" and not math.isinf(gamma) else 0.0,
+        "join_depth_mm": float(np.ptp(line[:, 0])),
+        "isometry": "faceted bottleneck" if join == "zigzag" else "none (incompatible join)",
+    }
+    notes = ()
+    if join == "straight" and not math.isinf(gamma):
+        notes = ("INCOMPATIBLE: the straight join changes length by lambda_perp on "
+                 "activation; it is built for comparison only.",)
+    return Layout(name="bistrip", sheet=sheet, lit=lit, material=material,
+                  params=params, predictions=predictions, tips=tips,
+                  compatible=(join == "zigzag" or math.isinf(gamma)), notes=notes)

@@ -1,0 +1,250 @@
+"""Snap any interface curve to the nearest compatible zig-zag (PHYSICS.md section 3).
+
+Stations are placed along the user's polyline (its sharp corners kept, the rest cut
+into pieces no longer than ``tooth`` mm).  Between consecutive stations P -> T the
+chord is written as ``a d_i + b d_j`` with ``d_i, d_j`` the two compatible directions
+(+-theta, pi +- theta) bracketing it and ``a, b >= 0``; the zig-zag runs P -> P + a d_i
+-> T.  A second pass shifts the stations by half the local tooth height across the
+curve, so the zig-zag straddles the curve instead of lying on one side of it; the
+pass with the smaller deviation wins.  Every segment is exactly along a compatible
+direction; the price is the deviation from the curve, reported as the Hausdorff
+distance (mm).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal, Sequence
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Polygon, box
+from shapely.ops import split
+
+from maskgen.errors import GeometryError, PatternError
+from maskgen.layout import Layout, as_multipolygon, find_tips
+from maskgen.material import Material
+from maskgen.patterns._checks import positive_length
+
+
+@dataclass(frozen=True)
+class SnapResult:
+    """A compatible zig-zag and how far it strays from the curve it replaces.
+
+    ``points (K, 2) float64`` mm; ``max_deviation_mm`` the Hausdorff distance between
+    zig-zag and curve; ``closed`` whether the zig-zag is a ring (first == last).
+    """
+
+    points: np.ndarray
+    max_deviation_mm: float
+    closed: bool
+    stations: int
+
+
+def _stations(curve: np.ndarray, tooth: float, corner_deg: float, closed: bool) -> np.ndarray:
+    """Points on the curve, at most ``tooth`` apart, keeping corners sharper than corner_deg."""
+    seg = np.diff(curve, axis=0)
+    seglen = np.hypot(seg[:, 0], seg[:, 1])
+    keep = seglen > 0
+    curve = np.vstack([curve[:1], curve[1:][keep]])
+    seg, seglen = seg[keep], seglen[keep]
+    if len(seg) == 0:
+        raise GeometryError("the interface curve has zero length")
+    heading = np.arctan2(seg[:, 1], seg[:, 0])
+    turn = np.abs((np.diff(heading) + np.pi) % (2 * np.pi) - np.pi)
+    corner = np.concatenate([[True], turn > math.radians(corner_deg), [True]])
+    if closed:
+        wrap = abs((heading[0] - heading[-1] + np.pi) % (2 * np.pi) - np.pi)
+        corner[0] = corner[-1] = True if wrap > math.radians(corner_deg) else True
+    s = np.concatenate([[0.0], np.cumsum(seglen)])
+    knots = s[corner]
+    out = []
+    for a, b in zip(knots[:-1], knots[1:]):
+        n = max(1, math.ceil((b - a) / tooth - 1e-9))
+        out.append(a + (b - a) * np.arange(n) / n)
+    out.append([s[-1]])
+    si = np.concatenate(out)
+    x = np.interp(si, s, curve[:, 0])
+    y = np.interp(si, s, curve[:, 1])
+    pts = np.column_stack([x, y])
+    pts[0], pts[-1] = curve[0], curve[-1]
+    return pts
+
+
+def _zigzag(stations: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Zig-zag through stations; returns (points, signed apex height per tooth)."""
+    chord = np.diff(stations, axis=0)
+    ang = np.mod(np.arctan2(chord[:, 1], chord[:, 0]), 2 * np.pi)
+    dir_ang = np.mod(np.arctan2(dirs[:, 1], dirs[:, 0]), 2 * np.pi)  # ccw, dir_ang[0] = theta
+    # sector i spans dir_ang[i] .. dir_ang[i+1] (cyclic)
+    rel = np.mod(ang[:, None] - dir_ang[None, :], 2 * np.pi)
+    span = np.mod(np.roll(dir_ang, -1) - dir_ang, 2 * np.pi)
+    inside = rel < span[None, :]
+    sector = np.argmax(inside, axis=1)
+    d1 = dirs[sector]
+    d2 = dirs[(sector + 1) % 4]
+    det = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    a = (chord[:, 0] * d2[:, 1] - chord[:, 1] * d2[:, 0]) / det
+    b = (d1[:, 0] * chord[:, 1] - d1[:, 1] * chord[:, 0]) / det
+    chord_len = np.hypot(chord[:, 0], chord[:, 1])
+    mids = stations[:-1] + a[:, None] * d1
+    height = (chord[:, 0] * (mids[:, 1] - stations[:-1, 1])
+              - chord[:, 1] * (mids[:, 0] - stations[:-1, 0])) / np.where(chord_len > 0, chord_len, 1)
+    pts = [stations[:1]]
+    tiny = 1e-9 * np.maximum(chord_len, 1e-300)
+    for k in range(len(chord)):
+        if a[k] > tiny[k] and b[k] > tiny[k]:
+            pts.append(mids[k:k + 1])
+        pts.append(stations[k + 1:k + 2])
+    return np.vstack(pts), height
+
+
+def snap_polyline(points: Sequence[Sequence[float]], *, lam_par: float, nu: float = 0.5,
+                  tooth: float = 1.0, closed: bool | None = None,
+                  corner_deg: float = 30.0) -> SnapResult:
+    """Replace a polyline by the compatible zig-zag nearest to it.
+
+    Parameters
+    ----------
+    points : (N, 2) array_like
+        The interface, mm (director along x).
+    lam_par, nu : float
+        Material to snap for.
+    tooth : float
+        Longest station spacing along the curve, mm: smaller teeth stray less.
+    closed : bool, optional
+        Treat as a ring; default: closed when first and last points coincide.
+    corner_deg : float
+        Turning angle (deg) above which a vertex of the curve is kept as a station.
+    """
+    material = Material(lam_par, nu)
+    tooth = positive_length("tooth", tooth)
+    curve = np.asarray(points, dtype=float)
+    if curve.ndim != 2 or curve.shape[1] != 2 or len(curve) < 2:
+        raise GeometryError(f"interface must be at least 2 points (x, y); got shape {curve.shape}")
+    if not np.all(np.isfinite(curve)):
+        raise GeometryError("interface coordinates must be finite numbers")
+    if closed is None:
+        closed = bool(np.allclose(curve[0], curve[-1], rtol=0, atol=1e-12 * max(1, np.abs(curve).max())))
+    if closed and not np.array_equal(curve[0], curve[-1]):
+        curve = np.vstack([curve, curve[:1]])
+    dirs = material.compatible_directions()
+    stations = _stations(curve, tooth, corner_deg, closed)
+    if len(stations) < 2:
+        raise GeometryError("the interface curve is too short to snap")
+    target = LineString(curve)
+    best = None
+    for shift in (False, True):
+        st = stations.copy()
+        if shift:
+            _, h = _zigzag(stations, dirs)
+            chord = np.diff(stations, axis=0)
+            normal = np.column_stack([-chord[:, 1], chord[:, 0]])
+            normal /= np.maximum(np.hypot(normal[:, 0], normal[:, 1]), 1e-300)[:, None]
+            # each station moves by -h/2 along the mean normal of the chords beside it
+            off = np.zeros_like(st)
+            off[:-1] += -0.5 * h[:, None] * normal / 2
+            off[1:] += -0.5 * h[:, None] * normal / 2
+            if not closed:
+                off[0] = off[-1] = 0.0  # open ends stay where the user put them
+            else:
+                both = off[0] + off[-1]
+                off[0] = off[-1] = both
+            st = st + off
+        zz, _ = _zigzag(st, dirs)
+        dev = float(shapely.hausdorff_distance(LineString(zz), target))
+        if best is None or dev < best[1]:
+            best = (zz, dev)
+    zz, dev = best
+    if closed:
+        zz[-1] = zz[0]
+    return SnapResult(points=zz, max_deviation_mm=dev, closed=closed, stations=len(stations))
+
+
+def snap(points: Sequence[Sequence[float]], *, lam_par: float = 0.9, nu: float = 0.5,
+         tooth: float = 1.0, closed: bool | None = None,
+         sheet_bounds: tuple[float, float, float, float] | None = None,
+         lit_side: Literal["inside", "outside", "left", "right"] | None = None,
+         corner_deg: float = 30.0) -> Layout:
+    """A layout whose interface is the compatible zig-zag nearest to a user curve.
+
+    A closed curve lights its inside (``lit_side="outside"`` the rest of the sheet);
+    an open one must run from sheet edge to sheet edge and lights the side to its
+    ``left`` (walking from first to last point) or ``right``.
+
+    Parameters
+    ----------
+    sheet_bounds : (x0, y0, x1, y1), optional
+        Sheet rectangle, mm.  Default: the curve's bounding box, grown by 10 % of its
+        size (and one tooth) on each side for a closed curve.
+    """
+    result = snap_polyline(points, lam_par=lam_par, nu=nu, tooth=tooth, closed=closed,
+                           corner_deg=corner_deg)
+    material = Material(lam_par, nu)
+    curve = np.asarray(points, dtype=float)
+    if sheet_bounds is None:
+        x0, y0 = curve.min(axis=0)
+        x1, y1 = curve.max(axis=0)
+        if result.closed:
+            margin = 0.1 * max(x1 - x0, y1 - y0) + tooth
+            x0, y0, x1, y1 = x0 - margin, y0 - margin, x1 + margin, y1 + margin
+    else:
+        x0, y0, x1, y1 = map(float, sheet_bounds)
+        if not (x1 > x0 and y1 > y0) or not all(map(math.isfinite, (x0, y0, x1, y1))):
+            raise PatternError(f"sheet_bounds={sheet_bounds!r} must be (x0, y0, x1, y1) with x1 > x0, y1 > y0")
+    sheet = box(x0, y0, x1, y1)
+    zz = result.points
+    if result.closed:
+        side = lit_side or "inside"
+        if side not in ("inside", "outside"):
+            raise PatternError(f"lit_side={side!r} must be 'inside' or 'outside' for a closed curve")
+        ring = Polygon(zz)
+        if not ring.is_valid:
+            raise GeometryError(
+                f"tooth={tooth:g} mm makes the zig-zag cross itself "
+                f"({shapely.is_valid_reason(ring)}); use a smaller tooth"
+            )
+        inside = ring.intersection(sheet)
+        lit = inside if side == "inside" else sheet.difference(ring)
+    else:
+        side = lit_side or "left"
+        if side not in ("left", "right"):
+            raise PatternError(f"lit_side={side!r} must be 'left' or 'right' for an open curve")
+        line = LineString(zz)
+        if not line.is_simple:
+            raise GeometryError(f"tooth={tooth:g} mm makes the zig-zag cross itself; use a smaller tooth")
+        tol = 1e-9 * max(x1 - x0, y1 - y0)
+        for end in (zz[0], zz[-1]):
+            if sheet.buffer(-tol).contains(shapely.Point(end)):
+                raise GeometryError(
+                    f"open interface ends at ({end[0]:g}, {end[1]:g}) mm inside the sheet; "
+                    "it must start and end on the sheet edge or outside it"
+                )
+        pieces = split(sheet, line)
+        if len(pieces.geoms) < 2:
+            raise GeometryError("the interface does not cut the sheet in two")
+        # the side of each piece: sign of the cross product at a point near the curve
+        lit_parts = []
+        for piece in pieces.geoms:
+            probe = piece.representative_point()
+            dist = line.project(probe)
+            p0 = np.asarray(line.interpolate(max(dist - 1e-6, 0)).coords[0])
+            p1 = np.asarray(line.interpolate(dist + 1e-6).coords[0])
+            t = p1 - p0
+            q = np.asarray(probe.coords[0]) - p0
+            left = t[0] * q[1] - t[1] * q[0] > 0
+            if left == (side == "left"):
+                lit_parts.append(piece)
+        lit = shapely.union_all(lit_parts)
+    lit = as_multipolygon(lit)
+    params = {"lambda_par": lam_par, "nu": nu, "tooth_mm": tooth, "closed": result.closed,
+              "lit_side": side, "sheet_bounds_mm": [x0, y0, x1, y1], "corner_deg": corner_deg,
+              "input_points": len(curve)}
+    predictions = {
+        "max_deviation_mm": result.max_deviation_mm,
+        "zigzag_vertices": int(len(zz)),
+        "omega_rad": material.cone_deficit_rad,
+        "omega_deg": math.degrees(material.cone_deficit_rad),
+    }
+    return Layout(name="snap", sheet=sheet, lit=lit, material=material, params=params,
+                  predictions=predictions, tips=find_tips(lit, sheet, material))

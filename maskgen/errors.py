@@ -35,3 +35,11 @@ class TemplateError(MaskgenError, ValueError):
 
 class FileFormatError(MaskgenError, ValueError):
     """An input file that cannot be parsed as the format it claims."""
+
+
+class DesignError(MaskgenError, ValueError):
+    """An inverse-design target that cannot be made (no embedding, lambda out of reach)."""
+
+
+class CalibrationError(MaskgenError, ValueError):
+    """Calibration data that cannot be fitted, or a request outside the calibrated domain."""

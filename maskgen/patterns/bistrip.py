@@ -1,7 +1,8 @@
 """Bi-strip: a strip lit on one side of a join across the director (PHYSICS.md sec. 3).
 
-The strip runs along the director (x), ``length`` x ``width`` mm, centred at the
-origin; the join crosses it along y at x = 0 and the side ``lit_side`` is lit::
+The strip runs along the director (x), ``width`` (along x) by ``height`` (across,
+along y) mm, centred at the origin; the join crosses it along y at x = 0 and the side
+``lit_side`` is lit::
 
     zigzag join (teeth = 3)            straight join (incompatible)
     +------\\--------+                  +-------|-------+
@@ -50,8 +51,8 @@ def zigzag_join(width: float, pitch: float, gamma: float) -> np.ndarray:
     return np.column_stack([x, y])
 
 
-def bistrip(*, lam_par: float = 0.9, nu: float = 0.5, length: float = 40.0,
-            width: float = 10.0, join: Literal["zigzag", "straight"] = "zigzag",
+def bistrip(*, lam_par: float = 0.9, nu: float = 0.5, width: float = 40.0,
+            height: float = 10.0, join: Literal["zigzag", "straight"] = "zigzag",
             teeth: int | None = 4, pitch: float | None = None,
             lit_side: Literal["right", "left"] = "right") -> Layout:
     """Bi-strip with a zig-zag (compatible) or straight (incompatible) join.
@@ -60,51 +61,49 @@ def bistrip(*, lam_par: float = 0.9, nu: float = 0.5, length: float = 40.0,
     ----------
     lam_par, nu : float
         Material the join is snapped for.
-    length : float
-        Strip length along the director, mm.
     width : float
-        Strip width across the director (the join's span), mm.
+        Strip length along the director (x), mm.
+    height : float
+        Strip width across the director (y, the join's span), mm.
     join : {"zigzag", "straight"}
     teeth : int, optional
-        Whole teeth across the width (pitch = width / teeth).
+        Whole teeth across the strip (pitch = height / teeth).
     pitch : float, optional
         Tooth pitch along y, mm; overrides ``teeth`` (a partial last tooth is cut).
     lit_side : {"right", "left"}
         Which half (x > 0 or x < 0) is lit.
     """
     material = Material(lam_par, nu)
-    length = positive_length("length", length)
-    width = positive_length("width", width)
+    span_x = positive_length("width", width)
+    span_y = positive_length("height", height)
     if join not in ("zigzag", "straight"):
         raise PatternError(f"join={join!r} must be 'zigzag' or 'straight'")
     if lit_side not in ("right", "left"):
         raise PatternError(f"lit_side={lit_side!r} must be 'right' or 'left'")
     if pitch is not None:
-        pitch = positive_length("pitch", pitch, upper=width)
+        pitch = positive_length("pitch", pitch, upper=span_y)  # at most one tooth across
     else:
         teeth = positive_count("teeth", 4 if teeth is None else teeth, upper=10_000)
-        pitch = width / teeth
+        pitch = span_y / teeth
     gamma = material.gamma
-    sheet = box(-length / 2, -width / 2, length / 2, width / 2)
-    params = {"lambda_par": lam_par, "nu": nu, "length_mm": length, "width_mm": width,
+    sheet = box(-span_x / 2, -span_y / 2, span_x / 2, span_y / 2)
+    params = {"lambda_par": lam_par, "nu": nu, "width_mm": span_x, "height_mm": span_y,
               "join": join, "pitch_mm": pitch, "lit_side": lit_side}
     if join == "zigzag":
-        params["teeth"] = width / pitch
-        line = zigzag_join(width, pitch, gamma)
+        params["teeth"] = span_y / pitch
+        line = zigzag_join(span_y, pitch, gamma)
         amplitude = float(np.ptp(line[:, 0]))
-        if amplitude >= length / 2:
+        if amplitude >= span_x / 2:
             raise PatternError(
                 f"pitch={pitch:g} mm gives a zig-zag {amplitude:g} mm deep, more than half "
-                f"the strip length {length:g} mm; use more teeth (pitch <= "
-                f"{length * gamma:g} mm)"
+                f"the strip width {span_x:g} mm; use more teeth (pitch <= "
+                f"{span_x * gamma:g} mm)"
             )
     else:
-        line = np.array([[0.0, -width / 2], [0.0, width / 2]])
-    end = length / 2 if lit_side == "right" else -length / 2
-    ring = [*map(tuple, line), (end, width / 2), (end, -width / 2)]
+        line = np.array([[0.0, -span_y / 2], [0.0, span_y / 2]])
+    end = span_x / 2 if lit_side == "right" else -span_x / 2
+    ring = [*map(tuple, line), (end, span_y / 2), (end, -span_y / 2)]
     lit = Polygon(ring)
-    if not lit.is_valid:
-        lit = lit.buffer(0)
     tips = find_tips(lit, sheet, material)
     omega = material.cone_deficit_rad
     predictions = {

@@ -1,0 +1,164 @@
+"""Compatibility checker: is every lit/dark interface at the compatible angle?
+
+For each interface segment (a lit boundary edge not on the sheet edge) it reports the
+angle to the director, the angle error to the nearest of +-theta (paper eq. 1), and
+the relative length mismatch ``|dl_A/dl - 1|`` that the lit side would impose
+(PHYSICS.md section 2).  Works on any layout: a library pattern, or geometry read
+back from a file.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from shapely.geometry import Polygon
+from shapely.geometry.base import BaseGeometry
+
+from maskgen.errors import MaskgenError
+from maskgen.layout import Layout, interface_segments
+from maskgen.material import Material
+
+#: Defaults: 0.1 deg of angle, 0.1 % of length, segments under 1 um ignored (below
+#: any mask's resolution, and where file coordinates' rounding dominates the angle).
+ANGLE_TOL_DEG = 0.1
+MISMATCH_TOL = 1e-3
+MIN_LENGTH_MM = 1e-3
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """Outcome of :func:`check_geometry`.
+
+    Arrays are per interface segment (N,): ``segments (N, 2, 2)`` mm,
+    ``length_mm``, ``angle_deg`` (to the director, in (-90, 90]),
+    ``angle_error_deg`` (to the nearest compatible angle), ``mismatch``
+    (``|dl_A/dl - 1|``), ``offender`` (bool).  Segments shorter than
+    ``min_length_mm`` are counted in ``ignored_short`` and not judged.
+    """
+
+    success: bool
+    message: str
+    theta_deg: float
+    segments: np.ndarray
+    length_mm: np.ndarray
+    angle_deg: np.ndarray
+    angle_error_deg: np.ndarray
+    mismatch: np.ndarray
+    offender: np.ndarray
+    ignored_short: int
+    angle_tol_deg: float
+    mismatch_tol: float
+
+    @property
+    def n_segments(self) -> int:
+        return int(len(self.length_mm))
+
+    @property
+    def n_offenders(self) -> int:
+        return int(self.offender.sum())
+
+    @property
+    def max_angle_error_deg(self) -> float:
+        return float(self.angle_error_deg.max()) if self.n_segments else 0.0
+
+    @property
+    def max_mismatch(self) -> float:
+        return float(self.mismatch.max()) if self.n_segments else 0.0
+
+    def offenders(self) -> list[dict]:
+        """Offending segments, worst mismatch first, as plain dicts."""
+        idx = np.flatnonzero(self.offender)
+        idx = idx[np.argsort(-self.mismatch[idx])]
+        return [
+            {
+                "start_mm": self.segments[k, 0].tolist(),
+                "end_mm": self.segments[k, 1].tolist(),
+                "length_mm": float(self.length_mm[k]),
+                "angle_deg": float(self.angle_deg[k]),
+                "angle_error_deg": float(self.angle_error_deg[k]),
+                "mismatch": float(self.mismatch[k]),
+            }
+            for k in idx
+        ]
+
+    def summary(self) -> dict:
+        return {
+            "success": self.success,
+            "message": self.message,
+            "theta_deg": self.theta_deg,
+            "segments": self.n_segments,
+            "offenders": self.n_offenders,
+            "ignored_short": self.ignored_short,
+            "max_angle_error_deg": self.max_angle_error_deg,
+            "max_mismatch": self.max_mismatch,
+            "angle_tol_deg": self.angle_tol_deg,
+            "mismatch_tol": self.mismatch_tol,
+        }
+
+
+def _angle_error(angle: np.ndarray, theta: float) -> np.ndarray:
+    """Distance (rad) from line angles to the nearest of +-theta, lines taken mod pi."""
+    def wrap(a):
+        return np.abs((a + np.pi / 2) % np.pi - np.pi / 2)
+
+    return np.minimum(wrap(angle - theta), wrap(angle + theta))
+
+
+def check_geometry(lit: BaseGeometry, sheet: Polygon, material: Material, *,
+                   director_rad: float = 0.0, angle_tol_deg: float = ANGLE_TOL_DEG,
+                   mismatch_tol: float = MISMATCH_TOL,
+                   min_length_mm: float = MIN_LENGTH_MM) -> CheckResult:
+    """Judge every interface of ``lit`` within ``sheet`` against ``material``.
+
+    A segment offends when its angle error exceeds ``angle_tol_deg`` (deg) or its
+    mismatch exceeds ``mismatch_tol`` (dimensionless).
+    """
+    for name, value, lo, hi in (("angle_tol_deg", angle_tol_deg, 0.0, 90.0),
+                                ("mismatch_tol", mismatch_tol, 0.0, 1.0),
+                                ("min_length_mm", min_length_mm, 0.0, 1e3)):
+        if not (math.isfinite(value) and lo <= value <= hi):
+            raise MaskgenError(f"{name}={value!r} must be in [{lo:g}, {hi:g}]")
+    size = max(sheet.bounds[2] - sheet.bounds[0], sheet.bounds[3] - sheet.bounds[1])
+    segs = interface_segments(lit, sheet, 1e-9 * size)
+    vec = segs[:, 1] - segs[:, 0]
+    length = np.hypot(vec[:, 0], vec[:, 1])
+    short = length < min_length_mm
+    segs, vec, length = segs[~short], vec[~short], length[~short]
+    c, s = math.cos(director_rad), math.sin(director_rad)
+    local = np.column_stack([c * vec[:, 0] + s * vec[:, 1], -s * vec[:, 0] + c * vec[:, 1]])
+    angle = np.arctan2(local[:, 1], local[:, 0])
+    angle = (angle + np.pi / 2) % np.pi - np.pi / 2  # a line: (-90, 90] deg
+    theta = material.theta_rad
+    err = np.degrees(_angle_error(angle, theta))
+    mismatch = material.length_mismatch(local) if len(local) else np.zeros(0)
+    offender = (err > angle_tol_deg) | (mismatch > mismatch_tol)
+    n_off = int(offender.sum())
+    if len(length) == 0:
+        msg = "no lit/dark interface inside the sheet"
+    elif n_off:
+        msg = (f"{n_off} of {len(length)} interface segments incompatible "
+               f"(worst: {err.max():.4g} deg off, mismatch {mismatch.max():.3g})")
+    else:
+        msg = (f"all {len(length)} interface segments compatible "
+               f"(max {err.max():.3g} deg off, mismatch {mismatch.max():.3g})")
+    return CheckResult(
+        success=n_off == 0,
+        message=msg,
+        theta_deg=math.degrees(theta),
+        segments=segs,
+        length_mm=length,
+        angle_deg=np.degrees(angle),
+        angle_error_deg=err,
+        mismatch=mismatch,
+        offender=offender,
+        ignored_short=int(short.sum()),
+        angle_tol_deg=angle_tol_deg,
+        mismatch_tol=mismatch_tol,
+    )
+
+
+def check_layout(layout: Layout, **tolerances) -> CheckResult:
+    """:func:`check_geometry` on a layout, with the material it was snapped for."""
+    return check_geometry(layout.lit, layout.sheet, layout.material,
+                          director_rad=layout.director_rad, **tolerances)

@@ -1,0 +1,1 @@
+"""The ``maskgen`` command line: a click group on top of the library."""

@@ -1,0 +1,75 @@
+"""``maskgen check FILE``: judge every interface of a mask file."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+
+from maskgen.check import ANGLE_TOL_DEG, MIN_LENGTH_MM, MISMATCH_TOL, check_geometry
+from maskgen.errors import FileFormatError, MaskgenError
+from maskgen.fileio import atomic_write
+from maskgen.material import Material
+from maskgen.render import read_layout
+
+
+@click.command(help="""Check that every lit/dark interface in a mask file is compatible.
+
+Reads an SVG, DXF or GDS mask (maskgen's own, or one drawn by hand with a layer named
+'lit'), measures each interface segment's angle to the director (x) and its relative
+length mismatch |dl_A/dl - 1| for the given material, lists the offenders, and exits 0
+when all are within tolerance, 1 otherwise (2 for bad input).
+
+\b
+Example:
+  maskgen check output/cone.svg --lambda 0.8""")
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("--lambda", "lam_par", type=float, default=None,
+              help="lambda_par to check against. [default: the one in the file's metadata]")
+@click.option("--nu", type=float, default=None, help="nu to check against. [default: file's, else 0.5]")
+@click.option("--angle-tol", type=float, default=ANGLE_TOL_DEG, show_default=True,
+              help="Largest allowed angle error, deg.")
+@click.option("--mismatch-tol", type=float, default=MISMATCH_TOL, show_default=True,
+              help="Largest allowed relative length mismatch |dl_A/dl - 1|.")
+@click.option("--min-length", type=float, default=MIN_LENGTH_MM, show_default=True,
+              help="Ignore interface segments shorter than this, mm.")
+@click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None,
+              help="Write the full result (every offender) as JSON.")
+@click.option("--force", is_flag=True, help="Overwrite the --json file.")
+@click.pass_context
+def check(ctx, file, lam_par, nu, angle_tol, mismatch_tol, min_length, json_out, force):
+    path = Path(file)
+    if not path.exists():
+        raise FileFormatError(f"{path}: no such file")
+    sheet, lit, meta = read_layout(path)
+    material_meta = (meta or {}).get("material", {}) if isinstance(meta, dict) else {}
+    if lam_par is None:
+        lam_par = material_meta.get("lambda_par")
+        if lam_par is None:
+            raise MaskgenError(f"{path} carries no maskgen metadata: give --lambda (> 0)")
+    if nu is None:
+        nu = material_meta.get("nu", 0.5)
+    director_deg = float((meta or {}).get("director_deg", 0.0)) if isinstance(meta, dict) else 0.0
+    import math
+
+    result = check_geometry(lit, sheet, Material(lam_par, nu), director_rad=math.radians(director_deg),
+                            angle_tol_deg=angle_tol, mismatch_tol=mismatch_tol,
+                            min_length_mm=min_length)
+    click.echo(f"{path}: lambda_par={lam_par:g} nu={nu:g} theta={result.theta_deg:.4f} deg")
+    click.echo(f"  {result.message}")
+    if result.ignored_short:
+        click.echo(f"  {result.ignored_short} segments shorter than {min_length:g} mm ignored")
+    offenders = result.offenders()
+    for o in offenders[:20]:
+        (x0, y0), (x1, y1) = o["start_mm"], o["end_mm"]
+        click.echo(f"  OFFENDER ({x0:.4f}, {y0:.4f}) -> ({x1:.4f}, {y1:.4f}) mm: angle "
+                   f"{o['angle_deg']:.3f} deg ({o['angle_error_deg']:.3f} off), "
+                   f"mismatch {o['mismatch']:.3e}")
+    if len(offenders) > 20:
+        click.echo(f"  ... and {len(offenders) - 20} more (see --json)")
+    if json_out:
+        blob = json.dumps({**result.summary(), "file": str(path), "lambda_par": lam_par,
+                           "nu": nu, "offender_list": offenders}, indent=2).encode()
+        atomic_write(json_out, blob, force=force)
+    click.echo("PASS" if result.success else "FAIL")
+    ctx.exit(0 if result.success else 1)

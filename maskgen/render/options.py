@@ -1,0 +1,203 @@
+"""Rendering options: tone, mirroring, raster resolution, annotations.
+
+Closed sets are enums (converted from text once, at the CLI); everything else lives in
+one frozen :class:`RenderOptions`, validated on construction.  Pixels appear only in
+:class:`RasterGrid`, the one raster specification the PNG renderer uses.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from enum import Enum
+from pathlib import Path
+
+from maskgen.errors import RenderError
+
+#: Largest PNG written, pixels: 400 Mpx is 400 MB of 8-bit grey.
+MAX_PIXELS = 400_000_000
+DPI_RANGE = (10.0, 100_000.0)
+MARGIN_RANGE_MM = (1.0, 1000.0)
+
+
+class Tone(str, Enum):
+    """Which regions of the sheet the mask transmits.
+
+    ``LIT_CLEAR``: lit regions transmit light; the rest of the sheet is drawn opaque.
+    ``LIT_OPAQUE``: lit regions are drawn opaque (for a negative process); the rest of
+    the sheet is clear.  Outside the sheet the mask is clear for both.
+    """
+
+    LIT_CLEAR = "lit-clear"
+    LIT_OPAQUE = "lit-opaque"
+
+    @property
+    def statement(self) -> str:
+        """The tone as mask shops want it stated: ``"lit = clear"`` / ``"lit = opaque"``."""
+        return "lit = clear" if self is Tone.LIT_CLEAR else "lit = opaque"
+
+
+class PngMode(str, Enum):
+    """PNG pixel format.
+
+    ``GREY``: 8-bit grey, edges anti-aliased by the exact area of each pixel covered.
+    ``BILEVEL``: exact 1-bit (PIL mode ``"1"``, no dithering): a pixel is opaque iff
+    its centre lies inside the opaque region.
+    """
+
+    GREY = "grey"
+    BILEVEL = "1bit"
+
+
+_EXTENSIONS = {".svg": "SVG", ".png": "PNG", ".dxf": "DXF",
+               ".gds": "GDS", ".gds2": "GDS", ".gdsii": "GDS"}
+
+
+class OutputFormat(str, Enum):
+    """Output file format, chosen from the file extension by :meth:`from_path`."""
+
+    SVG = "svg"
+    PNG = "png"
+    DXF = "dxf"
+    GDS = "gds"
+
+    @classmethod
+    def from_path(cls, path: str | os.PathLike) -> "OutputFormat":
+        """Format for ``path`` by its (case-insensitive) extension.
+
+        Raises
+        ------
+        RenderError
+            If the extension is not one of ``.svg .png .dxf .gds .gds2 .gdsii``.
+        """
+        suffix = Path(path).suffix.lower()
+        try:
+            return cls[_EXTENSIONS[suffix]]
+        except KeyError:
+            allowed = " ".join(_EXTENSIONS)
+            raise RenderError(
+                f"extension {suffix or '(none)'!r} of {os.fspath(path)!r} is not a mask "
+                f"format; use one of {allowed}"
+            ) from None
+
+
+def _in_range(name: str, value: float, low: float, high: float, unit: str = "") -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or not low <= value <= high:
+        raise RenderError(f"{name}={value!r} must be a number in [{low:g}, {high:g}]{unit}")
+    return float(value)
+
+
+def _flag(name: str, value: object) -> bool:
+    if not isinstance(value, bool):
+        raise RenderError(f"{name}={value!r} must be True or False")
+    return value
+
+
+def _enum(name: str, value: object, kind: type[Enum]) -> Enum:
+    try:
+        return kind(value)
+    except ValueError:
+        allowed = ", ".join(repr(m.value) for m in kind)
+        raise RenderError(f"{name}={value!r} must be one of {allowed}") from None
+
+
+@dataclass(frozen=True)
+class RenderOptions:
+    """How a layout is drawn.  Change with :func:`dataclasses.replace`.
+
+    Parameters
+    ----------
+    tone : Tone
+        Which regions are opaque (see :class:`Tone`); text values are accepted.
+    mirror : bool
+        Mirror the whole drawing about the vertical line through the sheet centre,
+        for right-reading exposure chrome/emulsion down.  Files record it so readers
+        undo it.
+    dpi : float
+        Raster resolution, dots per inch, in [10, 100000] (PNG only; pixel size
+        25.4/dpi mm).
+    png_mode : PngMode
+        8-bit anti-aliased grey or exact 1-bit.
+    margin_mm : float
+        Margin around the sheet holding marks, labels and the director arrow, mm, in
+        [1, 1000]: the director arrow is always drawn, so the margin is never empty.
+    scale_bar, label, marks : bool
+        Draw the scale bar, the parameter label, the alignment marks and corner
+        squares.  The director arrow cannot be switched off.
+
+    Raises
+    ------
+    RenderError
+        For a value outside its range, naming the value and the range.
+    """
+
+    tone: Tone = Tone.LIT_CLEAR
+    mirror: bool = False
+    dpi: float = 2400.0
+    png_mode: PngMode = PngMode.GREY
+    margin_mm: float = 5.0
+    scale_bar: bool = True
+    label: bool = True
+    marks: bool = True
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "tone", _enum("tone", self.tone, Tone))
+        set_(self, "png_mode", _enum("png_mode", self.png_mode, PngMode))
+        set_(self, "dpi", _in_range("dpi", self.dpi, *DPI_RANGE))
+        set_(self, "margin_mm", _in_range("margin_mm", self.margin_mm, *MARGIN_RANGE_MM, " mm"))
+        for name in ("mirror", "scale_bar", "label", "marks"):
+            _flag(name, getattr(self, name))
+
+    @property
+    def pixel_mm(self) -> float:
+        """Raster pixel size, mm (25.4 / dpi)."""
+        return 25.4 / self.dpi
+
+    def as_dict(self) -> dict:
+        """Plain values (enums as their text) for reports and file metadata."""
+        return {"tone": self.tone.value, "mirror": self.mirror, "dpi": self.dpi,
+                "png_mode": self.png_mode.value, "margin_mm": self.margin_mm,
+                "scale_bar": self.scale_bar, "label": self.label, "marks": self.marks}
+
+
+@dataclass(frozen=True)
+class RasterGrid:
+    """The one raster specification: square pixels over a page, row 0 at the top.
+
+    Pixel ``(row, col)`` covers page x in ``[col, col + 1) * pixel_mm`` and page y
+    (down from the top edge) in ``[row, row + 1) * pixel_mm``.
+
+    Parameters
+    ----------
+    width_px, height_px : int
+        Image size, pixels; together at most :data:`MAX_PIXELS`.
+    pixel_mm : float
+        Pixel pitch, mm.
+    """
+
+    width_px: int
+    height_px: int
+    pixel_mm: float
+
+    def __post_init__(self) -> None:
+        count = self.width_px * self.height_px
+        if count > MAX_PIXELS:
+            dpi = 25.4 / self.pixel_mm
+            fit = dpi * math.sqrt(MAX_PIXELS / count)
+            raise RenderError(
+                f"a {self.width_px} x {self.height_px} px image ({count / 1e6:.0f} Mpx) at "
+                f"{dpi:g} dpi exceeds the {MAX_PIXELS / 1e6:.0f} Mpx limit; use --dpi "
+                f"{math.floor(fit):d} or lower"
+            )
+        if self.width_px < 1 or self.height_px < 1:
+            raise RenderError(f"raster size {self.width_px} x {self.height_px} px must be >= 1 x 1")
+
+    @classmethod
+    def for_page(cls, width_mm: float, height_mm: float, dpi: float) -> "RasterGrid":
+        """Smallest grid of ``25.4/dpi`` mm pixels covering a ``width_mm x height_mm`` page."""
+        pixel = 25.4 / dpi
+        width_px = max(1, math.ceil(width_mm / pixel - 1e-9))
+        height_px = max(1, math.ceil(height_mm / pixel - 1e-9))
+        return cls(width_px, height_px, pixel)

@@ -128,7 +128,8 @@ def check_geometry(lit: BaseGeometry, sheet: Polygon, material: Material, *,
     c, s = math.cos(director_rad), math.sin(director_rad)
     local = np.column_stack([c * vec[:, 0] + s * vec[:, 1], -s * vec[:, 0] + c * vec[:, 1]])
     angle = np.arctan2(local[:, 1], local[:, 0])
-    angle = (angle + np.pi / 2) % np.pi - np.pi / 2  # a line: (-90, 90] deg
+    # a line, not a ray: fold (-180, 180] deg into (-90, 90]
+    angle = np.where(angle > np.pi / 2, angle - np.pi, np.where(angle <= -np.pi / 2, angle + np.pi, angle))
     theta = material.theta_rad
     err = np.degrees(_angle_error(angle, theta))
     mismatch = material.length_mismatch(local) if len(local) else np.zeros(0)

@@ -1,0 +1,281 @@
+"""Numerics shared by the material and projector curves.
+
+Both curves are measured, noisy and monotone: replicates are averaged into bins,
+the bins are checked for monotonicity against their standard errors, wiggles within
+noise are removed by isotonic regression, and the result is interpolated by PCHIP
+(monotone by construction) and inverted exactly by a safeguarded Newton iteration.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+from maskgen.errors import CalibrationError
+
+
+def frozen_array(values, dtype=np.float64) -> np.ndarray:
+    """A read-only 1-D (or N-D) copy, so frozen result objects stay frozen."""
+    out = np.array(values, dtype=dtype, copy=True)
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class FitQuality:
+    """How well a model reproduces the raw data points.
+
+    Attributes
+    ----------
+    residuals : (N,) float64
+        Data minus model at every raw point, in the data's unit.
+    rms : float
+        Root mean square of ``residuals``.
+    r_squared : float
+        ``1 - SS_res / SS_tot`` (``nan`` when the data are constant).
+    dof : int
+        Degrees of freedom, ``N`` minus the number of fitted parameters.
+    """
+
+    residuals: np.ndarray
+    rms: float
+    r_squared: float
+    dof: int
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "residuals", frozen_array(self.residuals))
+
+    @classmethod
+    def from_fit(cls, y: np.ndarray, y_model: np.ndarray, n_params: int) -> "FitQuality":
+        y = np.asarray(y, dtype=float)
+        res = y - np.asarray(y_model, dtype=float)
+        ss_res = float(np.sum(res**2))
+        ss_tot = float(np.sum((y - y.mean()) ** 2))
+        r2 = 1.0 - ss_res / ss_tot if ss_tot > 0 else math.nan
+        return cls(res, math.sqrt(ss_res / res.size), r2, int(res.size - n_params))
+
+
+@dataclass(frozen=True, eq=False)
+class Bins:
+    """Replicates averaged at each distinct stimulus.
+
+    Attributes
+    ----------
+    x : (B,) float64
+        Mean stimulus of each bin, increasing (mW/cm² for a material, grey level
+        for a projector).
+    mean : (B,) float64
+        Mean response of each bin (lambda_par, or mW/cm²).
+    std : (B,) float64
+        Sample standard deviation within the bin (``ddof=1``), ``nan`` for a single point.
+    sem : (B,) float64
+        Standard error of ``mean``: ``max(std, noise_std) / sqrt(count)``, so a bin
+        whose few replicates happen to agree is not trusted beyond the pooled noise.
+    count : (B,) int64
+        Points in each bin.
+    noise_std : float
+        Noise of one point: pooled within-bin standard deviation, or the parametric
+        fit's residual standard deviation when there are no replicates.
+    noise_source : str
+        ``"replicates"`` or ``"parametric fit residuals"``.
+    """
+
+    x: np.ndarray
+    mean: np.ndarray
+    std: np.ndarray
+    sem: np.ndarray
+    count: np.ndarray
+    noise_std: float
+    noise_source: str
+
+    def __post_init__(self) -> None:
+        for name in ("x", "mean", "std", "sem"):
+            object.__setattr__(self, name, frozen_array(getattr(self, name)))
+        object.__setattr__(self, "count", frozen_array(self.count, np.int64))
+        sizes = {getattr(self, n).shape for n in ("x", "mean", "std", "sem", "count")}
+        if len(sizes) != 1 or self.x.ndim != 1:
+            raise CalibrationError(f"bins have mismatched shapes {sorted(sizes)}")
+
+
+def group_replicates(x: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Sort order and bin index of each point; neighbours closer than ``tol`` share a bin.
+
+    Returns ``(order, bin_of_sorted)``: ``x[order]`` is sorted and
+    ``bin_of_sorted[k]`` is the bin of ``x[order][k]`` (chains of gaps <= tol merge).
+    """
+    order = np.argsort(x, kind="stable")
+    gaps = np.diff(x[order])
+    return order, np.concatenate([[0], np.cumsum(gaps > tol)])
+
+
+def bin_replicates(x: np.ndarray, y: np.ndarray, tol: float) -> tuple[np.ndarray, ...]:
+    """Per-bin ``(x_mean, y_mean, y_std, count)``; ``y_std`` is ``nan`` for singletons."""
+    order, bins = group_replicates(x, tol)
+    xs, ys = x[order], y[order]
+    starts = np.flatnonzero(np.concatenate([[True], np.diff(bins) > 0]))
+    count = np.diff(np.append(starts, xs.size))
+    x_mean = np.add.reduceat(xs, starts) / count
+    y_mean = np.add.reduceat(ys, starts) / count
+    sq = np.add.reduceat((ys - np.repeat(y_mean, count)) ** 2, starts)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        y_std = np.where(count > 1, np.sqrt(sq / (count - 1)), np.nan)
+    return x_mean, y_mean, y_std, count
+
+
+def pooled_std(std: np.ndarray, count: np.ndarray) -> tuple[float, int]:
+    """Pooled within-bin standard deviation and its degrees of freedom (0: none)."""
+    dof = count - 1
+    total = int(dof.sum())
+    if total == 0:
+        return math.nan, 0
+    return math.sqrt(float(np.nansum(dof * std**2)) / total), total
+
+
+def standard_errors(std: np.ndarray, count: np.ndarray, noise_std: float) -> np.ndarray:
+    """``max(std, noise_std) / sqrt(count)`` (singletons: ``noise_std``)."""
+    s = np.where(np.isnan(std), noise_std, np.fmax(std, noise_std))
+    return s / np.sqrt(count)
+
+
+def check_monotone(x: np.ndarray, mean: np.ndarray, sem: np.ndarray, *, increasing: bool,
+                   n_sigma: float, quantity: str, x_label: str) -> None:
+    """Refuse bins whose means reverse the expected direction by more than ``n_sigma``.
+
+    Every pair ``i < j`` is compared, so a slow drift against the trend that no single
+    step reveals is also caught.  Plateaus (equal means) are accepted.
+
+    Raises
+    ------
+    CalibrationError
+        Naming the two bins and the size of the reversal in combined standard errors.
+    """
+    sign = 1.0 if increasing else -1.0
+    reversal = sign * (mean[:, None] - mean[None, :])  # > 0: bin i beyond later bin j
+    later = np.triu(np.ones((x.size, x.size), dtype=bool), k=1)
+    combined = np.hypot(sem[:, None], sem[None, :])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        z = np.where(reversal > 0, reversal / combined, 0.0)
+    z = np.where(later, np.nan_to_num(z, nan=0.0, posinf=np.inf), 0.0)
+    i, j = np.unravel_index(np.argmax(z), z.shape)
+    if z[i, j] > n_sigma:
+        trend, against = ("increase", "falls") if increasing else ("decrease", "rises")
+        raise CalibrationError(
+            f"{quantity} must {trend} as {x_label} increases (plateaus allowed), but "
+            f"{against} from {mean[i]:.6g} +- {sem[i]:.2g} at {x_label}={x[i]:.6g} to "
+            f"{mean[j]:.6g} +- {sem[j]:.2g} at {x_label}={x[j]:.6g}: a reversal of "
+            f"{z[i, j]:.3g} combined standard errors (at most {n_sigma:g} allowed as noise)"
+        )
+
+
+def isotonic(y: np.ndarray, weights: np.ndarray, *, increasing: bool) -> np.ndarray:
+    """Weighted least-squares monotone fit (pool adjacent violators).
+
+    The loop runs over bins (tens), never over pixels.
+    """
+    sign = 1.0 if increasing else -1.0
+    values: list[float] = []
+    wsum: list[float] = []
+    size: list[int] = []
+    for yi, wi in zip(sign * np.asarray(y, float), np.asarray(weights, float)):
+        values.append(yi), wsum.append(wi), size.append(1)
+        while len(values) > 1 and values[-2] > values[-1]:
+            w = wsum[-2] + wsum[-1]
+            v = (wsum[-2] * values[-2] + wsum[-1] * values[-1]) / w
+            n = size[-2] + size[-1]
+            del values[-1], wsum[-1], size[-1]
+            values[-1], wsum[-1], size[-1] = v, w, n
+    return sign * np.repeat(values, size)
+
+
+def solve_increasing(f: Callable[[np.ndarray], np.ndarray],
+                     df: Callable[[np.ndarray], np.ndarray],
+                     target: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                     x0: np.ndarray, maxiter: int = 200) -> np.ndarray:
+    """Solve ``f(x) = target`` elementwise for non-decreasing ``f`` on ``[lo, hi]``.
+
+    Newton steps that stay inside the shrinking bracket are taken, bisection otherwise,
+    so convergence is guaranteed (bisection alone reaches machine precision in ~60
+    steps) and quadratic where ``f' > 0``.  Where ``f`` is flat at ``target`` the
+    first point found is returned.
+    """
+    target = np.asarray(target, float)
+    lo = np.broadcast_to(np.asarray(lo, float), target.shape).copy()
+    hi = np.broadcast_to(np.asarray(hi, float), target.shape).copy()
+    x = np.clip(np.broadcast_to(np.asarray(x0, float), target.shape), lo, hi)
+    scale = np.maximum(np.abs(lo), np.abs(hi)) + np.finfo(float).tiny
+    for _ in range(maxiter):
+        r = f(x) - target
+        done = r == 0
+        lo = np.where(r < 0, x, lo)
+        hi = np.where(r > 0, x, hi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = x - r / df(x)
+        newton = np.isfinite(step) & (step >= lo) & (step <= hi)
+        x_new = np.where(done, x, np.where(newton, step, 0.5 * (lo + hi)))
+        converged = np.abs(x_new - x) <= 2 * np.finfo(float).eps * scale
+        x = x_new
+        if np.all(converged | done):
+            break
+    return x
+
+
+def pchip(x: np.ndarray, y: np.ndarray) -> PchipInterpolator:
+    """PCHIP through monotone knots (monotone between knots, flat on plateaus)."""
+    return PchipInterpolator(x, y, extrapolate=False)
+
+
+def invert_pchip(interp: PchipInterpolator, x: np.ndarray, y: np.ndarray,
+                 target: np.ndarray, *, increasing: bool) -> np.ndarray:
+    """Exact inverse of a monotone PCHIP: the ``x`` in ``[x[0], x[-1]]`` with ``p(x) = target``.
+
+    The segment is found from the knot values; the cubic on it is monotone, so the
+    safeguarded Newton iteration converges to machine precision.  ``target`` must lie
+    within the knot value range (checked by the caller).  On a plateau the smallest
+    ``x`` is returned.
+    """
+    sign = 1.0 if increasing else -1.0
+    yk = sign * np.asarray(y, float)
+    t = sign * np.asarray(target, float)
+    k = np.clip(np.searchsorted(yk, t, side="left") - 1, 0, x.size - 2)
+    lo, hi = x[k], x[k + 1]
+    dy = yk[k + 1] - yk[k]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        frac = np.where(dy > 0, (t - yk[k]) / dy, 0.0)
+    deriv = interp.derivative()
+    return solve_increasing(lambda v: sign * interp(v), lambda v: sign * deriv(v),
+                            t, lo, hi, lo + np.clip(frac, 0, 1) * (hi - lo))
+
+
+def as_float_array(values, name: str) -> tuple[np.ndarray, bool]:
+    """``(array, was_scalar)``; refuses non-numeric or non-finite input."""
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise CalibrationError(f"{name}={values!r} must be a number or an array of numbers") from None
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        raise CalibrationError(f"{name}={arr[bad].flat[0]!r} must be finite")
+    return arr, arr.ndim == 0
+
+
+def check_in_range(arr: np.ndarray, lo: float, hi: float, name: str, unit: str,
+                   what: str) -> np.ndarray:
+    """Refuse values outside ``[lo, hi]`` (float noise of 1e-12 of the width is clipped)."""
+    slack = 1e-12 * max(hi - lo, abs(hi), abs(lo), 1e-300)
+    outside = (arr < lo - slack) | (arr > hi + slack)
+    if outside.any():
+        worst = arr[outside].flat[np.argmax(np.abs(arr[outside] - 0.5 * (lo + hi)))]
+        count = int(outside.sum())
+        many = f" ({count} of {arr.size} values outside)" if arr.size > 1 else ""
+        raise CalibrationError(
+            f"{name}={worst:.10g}{unit} is outside {what} [{lo:.10g}, {hi:.10g}]{unit}{many}"
+        )
+    return np.clip(arr, lo, hi)
+
+
+def shaped(arr: np.ndarray, was_scalar: bool):
+    """Return a Python float for scalar input, the array otherwise."""
+    return float(arr) if was_scalar else arr

@@ -99,6 +99,29 @@ def _zigzag(stations: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, np.ndar
     return np.vstack(pts), height
 
 
+def _merge_collinear(pts: np.ndarray) -> np.ndarray:
+    """Drop vertices between two segments on the same line (parallel or doubling back).
+
+    Consecutive zig-zag segments along one compatible line -- a tooth flattened to
+    nothing, or a spike where the curve runs along +-theta -- carry no tip and would
+    make the interface touch itself; merging them keeps every segment compatible.
+    """
+    pts = pts[np.concatenate([[True], np.any(np.diff(pts, axis=0) != 0, axis=1)])]
+    while len(pts) > 2:
+        d = np.diff(pts, axis=0)
+        n = np.hypot(d[:, 0], d[:, 1])
+        cross = (d[:-1, 0] * d[1:, 1] - d[:-1, 1] * d[1:, 0]) / (n[:-1] * n[1:])
+        same_line = np.abs(cross) < 1e-9
+        if not same_line.any():
+            break
+        # drop every other flagged vertex per pass so neighbours are judged afresh
+        k = np.flatnonzero(same_line) + 1
+        k = k[np.concatenate([[True], np.diff(k) > 1])]
+        pts = np.delete(pts, k, axis=0)
+        pts = pts[np.concatenate([[True], np.any(np.diff(pts, axis=0) != 0, axis=1)])]
+    return pts
+
+
 def snap_polyline(points: Sequence[Sequence[float]], *, lam_par: float, nu: float = 0.5,
                   tooth: float = 1.0, closed: bool | None = None,
                   corner_deg: float = 30.0) -> SnapResult:
@@ -151,11 +174,15 @@ def snap_polyline(points: Sequence[Sequence[float]], *, lam_par: float, nu: floa
                 both = off[0] + off[-1]
                 off[0] = off[-1] = both
             st = st + off
-        zz, _ = _zigzag(st, dirs)
+        zz = _merge_collinear(_zigzag(st, dirs)[0])
+        if closed:
+            zz[-1] = zz[0]
         dev = float(shapely.hausdorff_distance(LineString(zz), target))
-        if best is None or dev < best[1]:
-            best = (zz, dev)
-    zz, dev = best
+        # a zig-zag that crosses itself is no interface: prefer a simple one
+        score = (not LineString(zz).is_simple, dev)
+        if best is None or score < best[0]:
+            best = (score, zz, dev)
+    _, zz, dev = best
     if closed:
         zz[-1] = zz[0]
     return SnapResult(points=zz, max_deviation_mm=dev, closed=closed, stations=len(stations))

@@ -5,12 +5,7 @@ Stages, each a small module: ``material`` (stretches and the compatible angle) -
 ``render`` (SVG, PNG, DXF, GDSII, JSON report).  The CLI in ``maskgen.cli`` sits on
 top and is the only part that does I/O on the user's behalf.
 """
-from importlib.metadata import PackageNotFoundError, version as _version
-
-try:
-    __version__ = _version("maskgen")
-except PackageNotFoundError:  # running from a source tree that was never installed
-    __version__ = "0.1.0+source"
+from maskgen._version import __version__
 
 from maskgen.errors import MaskgenError  # noqa: E402
 from maskgen.material import Material  # noqa: E402

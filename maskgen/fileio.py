@@ -33,6 +33,9 @@ def atomic_write(path: str | os.PathLike, data: bytes | Callable[[Path], None], 
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part" + path.suffix, dir=path.parent)
     tmp_path = Path(tmp)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp_path, 0o666 & ~umask)  # mkstemp makes 0600; outputs are ordinary files
     try:
         if isinstance(data, (bytes, bytearray)):
             with os.fdopen(fd, "wb") as fh:

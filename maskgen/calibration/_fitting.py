@@ -77,8 +77,8 @@ class Bins:
     count : (B,) int64
         Points in each bin.
     noise_std : float
-        Noise of one point: pooled within-bin standard deviation, or the parametric
-        fit's residual standard deviation when there are no replicates.
+        Noise of one point: pooled within-bin standard deviation, or (no replicates)
+        the robust scale 1.4826 MAD of the parametric fit's residuals.
     noise_source : str
         ``"replicates"`` or ``"parametric fit residuals"``.
     """
@@ -98,6 +98,13 @@ class Bins:
         sizes = {getattr(self, n).shape for n in ("x", "mean", "std", "sem", "count")}
         if len(sizes) != 1 or self.x.ndim != 1:
             raise CalibrationError(f"bins have mismatched shapes {sorted(sizes)}")
+
+
+def at_bounds(names, values, bounds) -> list[str]:
+    """Names of parameters within 1 % of a bound (trust-region fits stop just inside)."""
+    def near(v, b):
+        return abs(v - b) <= 1e-2 * abs(b) + 1e-9
+    return [n for n, v, lo, hi in zip(names, values, *bounds) if near(v, lo) or near(v, hi)]
 
 
 def group_replicates(x: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
@@ -132,6 +139,48 @@ def pooled_std(std: np.ndarray, count: np.ndarray) -> tuple[float, int]:
     if total == 0:
         return math.nan, 0
     return math.sqrt(float(np.nansum(dof * std**2)) / total), total
+
+
+def residual_noise(residuals: np.ndarray, n_params: int) -> float:
+    """Noise of one point from fit residuals: ``1.4826 * MAD``, corrected for the fitted parameters.
+
+    Robust, so an outlier that reverses the trend cannot inflate the noise it is
+    judged against.
+    """
+    r = np.asarray(residuals, float)
+    mad = float(np.median(np.abs(r - np.median(r))))
+    return 1.4826 * mad * math.sqrt(r.size / max(r.size - n_params, 1))
+
+
+#: Fewer within-bin degrees of freedom than this and the replicates alone do not set the noise.
+MIN_REPLICATE_DOF = 5
+
+
+def estimate_noise(std: np.ndarray, count: np.ndarray, residuals: np.ndarray | None,
+                   n_params: int, source: str) -> tuple[float, str]:
+    """Noise of one point, and where it came from.
+
+    The pooled within-bin standard deviation when the replicates give at least
+    ``MIN_REPLICATE_DOF`` degrees of freedom; otherwise the robust scale of the parametric
+    fit's ``residuals`` (``None`` if that fit failed), or the larger of the two when a few
+    replicates exist, so one pair that happens to agree cannot make every wiggle
+    "beyond noise".
+
+    Raises
+    ------
+    CalibrationError
+        With neither enough replicates nor a parametric fit.
+    """
+    pooled, dof = pooled_std(std, count)
+    if dof >= MIN_REPLICATE_DOF:
+        return pooled, "replicates"
+    if residuals is None or residuals.size <= n_params:
+        raise CalibrationError(f"{source}: too few replicates ({dof} degrees of freedom) and no "
+                               "parametric fit to estimate the noise from")
+    from_fit = residual_noise(residuals, n_params)
+    if dof > 0 and pooled > from_fit:
+        return pooled, "replicates"
+    return from_fit, "parametric fit residuals"
 
 
 def standard_errors(std: np.ndarray, count: np.ndarray, noise_std: float) -> np.ndarray:
@@ -190,6 +239,12 @@ def isotonic(y: np.ndarray, weights: np.ndarray, *, increasing: bool) -> np.ndar
     return sign * np.repeat(values, size)
 
 
+def isotonic_weights(sem: np.ndarray, mean: np.ndarray) -> np.ndarray:
+    """``1 / sem**2``, with exact (zero-error) bins weighted equally rather than infinitely."""
+    floor = 1e-12 * max(float(np.max(np.abs(mean))), 1e-300)
+    return 1.0 / np.maximum(sem, floor) ** 2
+
+
 def solve_increasing(f: Callable[[np.ndarray], np.ndarray],
                      df: Callable[[np.ndarray], np.ndarray],
                      target: np.ndarray, lo: np.ndarray, hi: np.ndarray,
@@ -198,28 +253,37 @@ def solve_increasing(f: Callable[[np.ndarray], np.ndarray],
 
     Newton steps that stay inside the shrinking bracket are taken, bisection otherwise,
     so convergence is guaranteed (bisection alone reaches machine precision in ~60
-    steps) and quadratic where ``f' > 0``.  Where ``f`` is flat at ``target`` the
-    first point found is returned.
+    steps) and quadratic where ``f' > 0``.  Iteration stops where ``|f(x) - target|``
+    is within 4 ulp of ``target`` or ``x`` stops moving.  Where ``f`` is flat at
+    ``target`` the first such point found is returned.
     """
     target = np.asarray(target, float)
-    lo = np.broadcast_to(np.asarray(lo, float), target.shape).copy()
-    hi = np.broadcast_to(np.asarray(hi, float), target.shape).copy()
-    x = np.clip(np.broadcast_to(np.asarray(x0, float), target.shape), lo, hi)
-    scale = np.maximum(np.abs(lo), np.abs(hi)) + np.finfo(float).tiny
+    shape = target.shape
+    t = target.ravel()
+    lo = np.broadcast_to(np.asarray(lo, float), shape).ravel().copy()
+    hi = np.broadcast_to(np.asarray(hi, float), shape).ravel().copy()
+    x = np.clip(np.broadcast_to(np.asarray(x0, float), shape).ravel(), lo, hi)
+    eps, tiny = np.finfo(float).eps, np.finfo(float).tiny
+    x_tol = 2 * eps * (np.maximum(np.abs(lo), np.abs(hi)) + tiny)
+    # Where f is flat, one ulp of f spans many ulps of x: stop on the residual too.
+    f_tol = 4 * eps * (np.abs(t) + tiny)
+    active = np.arange(t.size)  # only unconverged points are evaluated again
     for _ in range(maxiter):
-        r = f(x) - target
-        done = r == 0
-        lo = np.where(r < 0, x, lo)
-        hi = np.where(r > 0, x, hi)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = x - r / df(x)
-        newton = np.isfinite(step) & (step >= lo) & (step <= hi)
-        x_new = np.where(done, x, np.where(newton, step, 0.5 * (lo + hi)))
-        converged = np.abs(x_new - x) <= 2 * np.finfo(float).eps * scale
-        x = x_new
-        if np.all(converged | done):
+        if active.size == 0:
             break
-    return x
+        xa, la, ha = x[active], lo[active], hi[active]
+        r = f(xa) - t[active]
+        done = np.abs(r) <= f_tol[active]
+        la = np.where(r < 0, xa, la)
+        ha = np.where(r > 0, xa, ha)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = xa - r / df(xa)
+        newton = np.isfinite(step) & (step >= la) & (step <= ha)
+        x_new = np.where(done, xa, np.where(newton, step, 0.5 * (la + ha)))
+        still = ~done & (np.abs(x_new - xa) > x_tol[active])
+        x[active], lo[active], hi[active] = x_new, la, ha
+        active = active[still]
+    return x.reshape(shape)
 
 
 def pchip(x: np.ndarray, y: np.ndarray) -> PchipInterpolator:
@@ -254,15 +318,16 @@ def as_float_array(values, name: str) -> tuple[np.ndarray, bool]:
     try:
         arr = np.asarray(values, dtype=float)
     except (TypeError, ValueError):
-        raise CalibrationError(f"{name}={values!r} must be a number or an array of numbers") from None
+        raise CalibrationError(
+            f"{name}={values!r} must be a number or an array of numbers") from None
     bad = ~np.isfinite(arr)
     if bad.any():
-        raise CalibrationError(f"{name}={arr[bad].flat[0]!r} must be finite")
+        raise CalibrationError(f"{name}={float(arr[bad].flat[0])!r} must be finite")
     return arr, arr.ndim == 0
 
 
 def check_in_range(arr: np.ndarray, lo: float, hi: float, name: str, unit: str,
-                   what: str) -> np.ndarray:
+                   what: str, context: str = "") -> np.ndarray:
     """Refuse values outside ``[lo, hi]`` (float noise of 1e-12 of the width is clipped)."""
     slack = 1e-12 * max(hi - lo, abs(hi), abs(lo), 1e-300)
     outside = (arr < lo - slack) | (arr > hi + slack)
@@ -271,7 +336,8 @@ def check_in_range(arr: np.ndarray, lo: float, hi: float, name: str, unit: str,
         count = int(outside.sum())
         many = f" ({count} of {arr.size} values outside)" if arr.size > 1 else ""
         raise CalibrationError(
-            f"{name}={worst:.10g}{unit} is outside {what} [{lo:.10g}, {hi:.10g}]{unit}{many}"
+            f"{name}={worst:.10g}{unit} is outside {what} [{lo:.10g}, {hi:.10g}]{unit}"
+            f"{context}{many}"
         )
     return np.clip(arr, lo, hi)
 

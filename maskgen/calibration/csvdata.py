@@ -72,14 +72,18 @@ class MaterialData:
         for name, arr in (("intensity_mw_cm2", intensity), ("lambda_par", lam)):
             bad = np.flatnonzero(~np.isfinite(arr))
             if bad.size:
-                raise CalibrationError(f"{self.source}: point {bad[0]}: {name}={arr[bad[0]]!r} must be finite")
+                raise CalibrationError(f"{self.source}: point {bad[0]}: "
+                                       f"{name}={float(arr[bad[0]])!r} must be finite")
         _check_point(self.source, intensity, intensity < 0, "intensity_mw_cm2", "must be >= 0")
         _check_point(self.source, lam, (lam <= 0) | (lam >= LAMBDA_PAR_MAX), "lambda_par",
                      f"must be in (0, {LAMBDA_PAR_MAX:g})")
-        if self.exposure_s is not None and not (math.isfinite(self.exposure_s) and self.exposure_s >= 0):
-            raise CalibrationError(f"{self.source}: exposure_s={self.exposure_s!r} must be a finite number >= 0")
+        t = self.exposure_s
+        if t is not None and not (math.isfinite(t) and t >= 0):
+            raise CalibrationError(
+                f"{self.source}: exposure_s={t!r} must be a finite number >= 0")
         if self.sample is not None and len(self.sample) != intensity.size:
-            raise CalibrationError(f"{self.source}: {len(self.sample)} sample names for {intensity.size} points")
+            raise CalibrationError(
+                f"{self.source}: {len(self.sample)} sample names for {intensity.size} points")
         object.__setattr__(self, "intensity_mw_cm2", intensity)
         object.__setattr__(self, "lambda_par", lam)
         if self.exposure_s is not None:
@@ -116,7 +120,8 @@ class ProjectorData:
         for name, arr in (("grey", grey), ("intensity_mw_cm2", intensity)):
             bad = np.flatnonzero(~np.isfinite(arr))
             if bad.size:
-                raise CalibrationError(f"{self.source}: point {bad[0]}: {name}={arr[bad[0]]!r} must be finite")
+                raise CalibrationError(f"{self.source}: point {bad[0]}: "
+                                       f"{name}={float(arr[bad[0]])!r} must be finite")
             _check_point(self.source, arr, arr < 0, name, "must be >= 0")
         object.__setattr__(self, "grey", grey)
         object.__setattr__(self, "intensity_mw_cm2", intensity)
@@ -138,12 +143,14 @@ def _table(text: str, source: str) -> tuple[list[str], list[tuple[int, list[str]
         raise CalibrationError(f"{source}: no header line (the file is empty or only comments)")
     header_line = content[0][1]
     delimiter = ";" if ";" in header_line else "\t" if "\t" in header_line else ","
-    rows = list(csv.reader([line for _, line in content], delimiter=delimiter, skipinitialspace=True))
+    rows = list(csv.reader([line for _, line in content], delimiter=delimiter,
+                           skipinitialspace=True))
     header = [h.strip().strip("\ufeff").lower() for h in rows[0]]
     named = [h for h in header if h]
     duplicates = sorted({h for h in named if named.count(h) > 1})
     if duplicates:
-        raise CalibrationError(f"{source} line {content[0][0]}: column {duplicates[0]!r} appears twice")
+        raise CalibrationError(
+            f"{source} line {content[0][0]}: column {duplicates[0]!r} appears twice")
     data = []
     for (number, _), fields in zip(content[1:], rows[1:]):
         fields = [f.strip() for f in fields]
@@ -166,7 +173,8 @@ def _number(text: str, source: str, line: int, column: str) -> float:
     if token == "":
         raise CalibrationError(f"{source} line {line}: column {column} is empty")
     if _NON_FINITE.fullmatch(token):
-        raise CalibrationError(f"{source} line {line}, column {column}: {text!r} is not a finite number")
+        raise CalibrationError(
+            f"{source} line {line}, column {column}: {text!r} is not a finite number")
     if not _NUMBER.fullmatch(token):
         raise CalibrationError(f"{source} line {line}, column {column}: {text!r} is not a number")
     value = float(token)
@@ -192,7 +200,8 @@ def _require(header: list[str], need: list[str], source: str, usage: str) -> Non
 def _check_rows(values, lines, bad, source, column, rule) -> None:
     idx = np.flatnonzero(bad)
     if idx.size:
-        raise CalibrationError(f"{source} line {lines[idx[0]]}: {column}={values[idx[0]]:.10g} {rule}")
+        raise CalibrationError(
+            f"{source} line {lines[idx[0]]}: {column}={values[idx[0]]:.10g} {rule}")
 
 
 def parse_material_csv(text: str, source: str = "<text>") -> MaterialData:

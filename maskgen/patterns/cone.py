@@ -33,8 +33,8 @@ from maskgen.patterns._checks import positive_count, positive_length
 
 
 def _sheet_dims(size: float, width: float | None, height: float | None) -> tuple[float, float]:
-    width = positive_length("width", size if width is None else width)
-    height = positive_length("height", size if height is None else height)
+    width = positive_length("size" if width is None else "width", size if width is None else width)
+    height = positive_length("size" if height is None else "height", size if height is None else height)
     return width, height
 
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
+from enum import Enum
 from typing import Any, Mapping
 
 import numpy as np
@@ -64,11 +65,6 @@ class PageTransform:
         if self.mirror_axis_x_mm is not None:
             x = 2 * self.mirror_axis_x_mm - x
         return np.column_stack([x, self.top_mm - xy[:, 1]])
-
-    @property
-    def flips_orientation(self) -> bool:
-        """The y flip reverses ring orientation; a mirror reverses it back."""
-        return self.mirror_axis_x_mm is None
 
 
 @dataclass(frozen=True)
@@ -119,8 +115,8 @@ def jsonable(value: Any) -> Any:
         return jsonable(value.tolist())
     if isinstance(value, np.generic):
         return jsonable(value.item())
-    if hasattr(value, "value") and isinstance(getattr(value, "value"), str):  # a str Enum
-        return value.value
+    if isinstance(value, Enum):
+        return jsonable(value.value)
     if isinstance(value, float) and not math.isfinite(value):
         return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
     if value is None or isinstance(value, (bool, int, float, str)):

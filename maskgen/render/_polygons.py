@@ -78,9 +78,8 @@ def rings_to_multipolygon(rings: Sequence[np.ndarray], source: str) -> MultiPoly
     if not polys:
         return MultiPolygon()
     shells = [Polygon(p.exterior) for p in polys]
-    probes = shapely.points([p.representative_point().coords[0] for p in shells])
     tree = shapely.STRtree(shells)
-    inner, outer = tree.query(probes, predicate="within")
+    inner, outer = tree.query(shells, predicate="within")
     keep = inner != outer
     depth = np.bincount(inner[keep], minlength=len(shells))
     result = None
@@ -110,8 +109,16 @@ def single_polygon(region: MultiPolygon, source: str, what: str = "sheet") -> Po
     return region.geoms[0]
 
 
+def mirror_points(xy: np.ndarray, axis_x_mm: float | None) -> np.ndarray:
+    """Reflect ``(N, 2)`` points (mm) about the line ``x = axis_x_mm`` (``None``: as is)."""
+    if axis_x_mm is None:
+        return xy
+    xy = np.asarray(xy, dtype=float)
+    return np.column_stack([2 * axis_x_mm - xy[:, 0], xy[:, 1]])
+
+
 def mirror_x(geom: BaseGeometry, axis_x_mm: float | None) -> BaseGeometry:
     """Reflect ``geom`` about the vertical line ``x = axis_x_mm`` (identity for ``None``)."""
     if axis_x_mm is None:
         return geom
-    return shapely.transform(geom, lambda xy: np.column_stack([2 * axis_x_mm - xy[:, 0], xy[:, 1]]))
+    return shapely.transform(geom, lambda xy: mirror_points(xy, axis_x_mm))

@@ -7,6 +7,7 @@ one frozen :class:`RenderOptions`, validated on construction.  Pixels appear onl
 from __future__ import annotations
 
 import math
+import numbers
 import os
 from dataclasses import dataclass
 from enum import Enum
@@ -82,7 +83,7 @@ class OutputFormat(str, Enum):
 
 
 def _in_range(name: str, value: float, low: float, high: float, unit: str = "") -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) \
             or not low <= value <= high:
         raise RenderError(f"{name}={value!r} must be a number in [{low:g}, {high:g}]{unit}")
     return float(value)

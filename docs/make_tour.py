@@ -1,0 +1,32 @@
+"""Render the README tour pictures with maskgen itself: python docs/make_tour.py"""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+IMG = HERE / "img"
+
+SCENES = {
+    "cone": ["cone", "--lambda", "0.8", "--size", "20"],
+    "anticone": ["anticone", "--lambda", "0.8", "--size", "20"],
+    "array": ["array", "--lambda", "0.8", "--size", "40", "--nx", "2", "--ny", "2"],
+    "bistrip": ["bistrip", "--lambda", "0.8", "--teeth", "4"],
+    "bistrip-straight": ["bistrip", "--lambda", "0.8", "--join", "straight"],
+    "snap": ["snap", "--lambda", "0.8", "--input", str(ROOT / "templates/data/blob.csv"),
+             "--tooth", "1", "--size", "30"],
+}
+
+
+def main() -> None:
+    IMG.mkdir(parents=True, exist_ok=True)
+    for name, args in SCENES.items():
+        out = IMG / f"{name}.png"
+        subprocess.run([sys.executable, "-m", "maskgen", *args, "--dpi", "300", "--margin", "6",
+                        "--out", str(out), "--force"], check=True)
+
+
+if __name__ == "__main__":
+    main()

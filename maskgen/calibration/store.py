@@ -1,0 +1,285 @@
+"""One calibration JSON file: material curve and/or projector response.
+
+Layout (``schema_version`` 1)::
+
+    {"schema": "maskgen-calibration", "schema_version": 1, "maskgen_version": "...",
+     "material":  {"model", "units", "domain_mw_cm2", "lambda_range", "metadata",
+                   "settings", "data", "bins", "pchip", "hill"} or null,
+     "projector": {"model", "units", "bits", "grey_range", "intensity_range_mw_cm2",
+                   "metadata", "settings", "data", "bins", "table", "gamma"} or null}
+
+Everything a curve needs is stored (raw points, binned means, PCHIP knots, fitted
+parameters with uncertainties and covariance, fit quality), so reading rebuilds the
+calibration without re-fitting and ``to_json_dict(from_json_dict(d)) == d``.  Floats are
+written with ``repr`` precision; non-finite values are written as ``null``.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from maskgen.calibration._fitting import Bins, FitQuality
+from maskgen.calibration.chain import Calibration
+from maskgen.calibration.csvdata import MaterialData, ProjectorData
+from maskgen.calibration.hill import HILL_FORMULA, HILL_PARAMETERS, HillFit
+from maskgen.calibration.material import MaterialCalibration, PchipCurve
+from maskgen.calibration.metadata import CalibrationMetadata
+from maskgen.calibration.gamma import GAMMA_FORMULA, GAMMA_PARAMETERS, GammaFit
+from maskgen.calibration.projector import ProjectorCalibration, ProjectorTable
+from maskgen.errors import CalibrationError, FileFormatError, MaskgenError, OutputExistsError
+from maskgen.fileio import atomic_write
+
+SCHEMA = "maskgen-calibration"
+SCHEMA_VERSION = 1
+MATERIAL_UNITS = {"intensity": "mW/cm2", "lambda_par": "1", "exposure": "s",
+                  "wavelength": "nm", "temperature": "degC"}
+PROJECTOR_UNITS = {"grey": "level at 'bits'", "intensity": "mW/cm2", "wavelength": "nm"}
+
+
+def _maskgen_version() -> str | None:
+    try:
+        from maskgen import __version__
+    except ImportError:  # pragma: no cover - the package is importable wherever this runs
+        return None
+    return __version__
+
+
+# -- encoding ---------------------------------------------------------------------------
+def _num(value) -> float | None:
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def _list(arr) -> list:
+    arr = np.asarray(arr)
+    if arr.dtype.kind in "iu":
+        return arr.tolist()
+    return [_list(row) for row in arr] if arr.ndim > 1 else [_num(v) for v in arr]
+
+
+def _array(values, missing: float = math.nan) -> np.ndarray:
+    def conv(v):
+        return [conv(x) for x in v] if isinstance(v, list) else (missing if v is None else float(v))
+    return np.array(conv(values), dtype=float)
+
+
+def _value(v, missing: float = math.nan) -> float:
+    return missing if v is None else float(v)
+
+
+def _quality(q: FitQuality) -> dict:
+    return {"residuals": _list(q.residuals), "rms": _num(q.rms), "r_squared": _num(q.r_squared),
+            "dof": q.dof}
+
+
+def _read_quality(d: dict) -> FitQuality:
+    return FitQuality(_array(d["residuals"]), _value(d["rms"]), _value(d["r_squared"]),
+                      int(d["dof"]))
+
+
+def _bins(b: Bins, x: str, y: str) -> dict:
+    return {x: _list(b.x), f"{y}_mean": _list(b.mean), f"{y}_std": _list(b.std),
+            f"{y}_sem": _list(b.sem), "count": _list(b.count), "noise_std": _num(b.noise_std),
+            "noise_source": b.noise_source}
+
+
+def _read_bins(d: dict, x: str, y: str) -> Bins:
+    return Bins(_array(d[x]), _array(d[f"{y}_mean"]), _array(d[f"{y}_std"]),
+                _array(d[f"{y}_sem"]), np.array(d["count"], dtype=np.int64),
+                _value(d["noise_std"]), str(d["noise_source"]))
+
+
+def _result(r, names: tuple[str, ...], formula: str) -> dict:
+    return {"formula": formula, **{n: _num(getattr(r, n)) for n in names},
+            "stderr": {n: _num(s) for n, s in zip(names, r.stderr)},
+            "covariance": _list(r.covariance), "success": bool(r.success), "status": int(r.status),
+            "message": r.message, "nfev": int(r.nfev), "quality": _quality(r.quality)}
+
+
+def _read_result(d: dict, names: tuple[str, ...]) -> dict:
+    return {**{n: _value(d[n]) for n in names},
+            "stderr": np.array([_value(d["stderr"][n], math.inf) for n in names]),
+            "covariance": _array(d["covariance"], math.inf), "success": bool(d["success"]),
+            "status": int(d["status"]), "message": str(d["message"]), "nfev": int(d["nfev"]),
+            "quality": _read_quality(d["quality"])}
+
+
+def material_to_dict(m: MaterialCalibration) -> dict:
+    """JSON-ready dict of a material calibration."""
+    data = m.data
+    return {
+        "model": m.model.value, "units": MATERIAL_UNITS,
+        "domain_mw_cm2": list(m.domain_mw_cm2), "lambda_range": list(m.lambda_range),
+        "metadata": m.metadata.as_dict(),
+        "settings": {"intensity_tol_mw_cm2": m.intensity_tol_mw_cm2,
+                     "monotone_sigma": m.monotone_sigma},
+        "data": {"source": data.source, "intensity_mw_cm2": _list(data.intensity_mw_cm2),
+                 "lambda_par": _list(data.lambda_par), "exposure_s": data.exposure_s,
+                 "sample": None if data.sample is None else list(data.sample)},
+        "bins": _bins(m.bins, "intensity_mw_cm2", "lambda"),
+        "pchip": {"knots_mw_cm2": _list(m.pchip.knots_mw_cm2),
+                  "knots_lambda_par": _list(m.pchip.knots_lambda_par),
+                  "quality": _quality(m.pchip.quality)},
+        "hill": _result(m.hill, HILL_PARAMETERS, HILL_FORMULA),
+    }
+
+
+def material_from_dict(d: dict) -> MaterialCalibration:
+    """Rebuild a material calibration from :func:`material_to_dict` output (no re-fit)."""
+    raw = d["data"]
+    data = MaterialData(_array(raw["intensity_mw_cm2"]), _array(raw["lambda_par"]),
+                        raw["exposure_s"], None if raw["sample"] is None else tuple(raw["sample"]),
+                        str(raw["source"]))
+    pchip = PchipCurve(_array(d["pchip"]["knots_mw_cm2"]), _array(d["pchip"]["knots_lambda_par"]),
+                       _read_quality(d["pchip"]["quality"]))
+    return MaterialCalibration(
+        data, _read_bins(d["bins"], "intensity_mw_cm2", "lambda"), pchip,
+        HillFit(**_read_result(d["hill"], HILL_PARAMETERS)), d["model"],
+        CalibrationMetadata(**d["metadata"]), float(d["settings"]["intensity_tol_mw_cm2"]),
+        float(d["settings"]["monotone_sigma"]))
+
+
+def projector_to_dict(p: ProjectorCalibration) -> dict:
+    """JSON-ready dict of a projector calibration."""
+    return {
+        "model": p.model.value, "units": PROJECTOR_UNITS, "bits": p.bits,
+        "grey_range": list(p.grey_range(p.bits)),
+        "intensity_range_mw_cm2": list(p.intensity_range_mw_cm2),
+        "metadata": p.metadata.as_dict(), "settings": {"monotone_sigma": p.monotone_sigma},
+        "data": {"source": p.data.source, "grey": _list(p.data.grey),
+                 "intensity_mw_cm2": _list(p.data.intensity_mw_cm2)},
+        "bins": _bins(p.bins, "grey", "intensity"),
+        "table": {"knots_grey": _list(p.table.knots_grey),
+                  "knots_intensity_mw_cm2": _list(p.table.knots_intensity_mw_cm2),
+                  "quality": _quality(p.table.quality)},
+        "gamma": {**_result(p.gamma, GAMMA_PARAMETERS, GAMMA_FORMULA), "g_max": p.gamma.g_max},
+    }
+
+
+def projector_from_dict(d: dict) -> ProjectorCalibration:
+    """Rebuild a projector calibration from :func:`projector_to_dict` output (no re-fit)."""
+    raw = d["data"]
+    data = ProjectorData(_array(raw["grey"]), _array(raw["intensity_mw_cm2"]), str(raw["source"]))
+    t = d["table"]
+    table = ProjectorTable(_array(t["knots_grey"]), _array(t["knots_intensity_mw_cm2"]),
+                           _read_quality(t["quality"]))
+    gamma = GammaFit(**_read_result(d["gamma"], GAMMA_PARAMETERS), g_max=float(d["gamma"]["g_max"]))
+    return ProjectorCalibration(data, _read_bins(d["bins"], "grey", "intensity"), table, gamma,
+                                d["model"], int(d["bits"]), CalibrationMetadata(**d["metadata"]),
+                                float(d["settings"]["monotone_sigma"]))
+
+
+def to_json_dict(calibration: Calibration) -> dict:
+    """The whole calibration file as a JSON-ready dict."""
+    m, p = calibration.material, calibration.projector
+    return {"schema": SCHEMA, "schema_version": SCHEMA_VERSION,
+            "maskgen_version": _maskgen_version(),
+            "material": None if m is None else material_to_dict(m),
+            "projector": None if p is None else projector_to_dict(p)}
+
+
+def from_json_dict(d: dict, source: str = "<json>") -> Calibration:
+    """Rebuild a :class:`Calibration` from :func:`to_json_dict` output.
+
+    Raises
+    ------
+    FileFormatError
+        If ``d`` is not a maskgen calibration of a schema version this code reads.
+    CalibrationError
+        If the stored curves are inconsistent (e.g. edited knots that are not monotone).
+    """
+    if not isinstance(d, dict) or d.get("schema") != SCHEMA:
+        raise FileFormatError(
+            f"{source}: not a maskgen calibration file (no \"schema\": \"{SCHEMA}\")")
+    version = d.get("schema_version")
+    if version != SCHEMA_VERSION:
+        raise FileFormatError(
+            f"{source}: schema_version={version!r}; this maskgen reads {SCHEMA_VERSION}")
+    try:
+        material = None if d.get("material") is None else material_from_dict(d["material"])
+        projector = None if d.get("projector") is None else projector_from_dict(d["projector"])
+    except MaskgenError:
+        raise
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+        raise FileFormatError(
+            f"{source}: malformed calibration ({type(exc).__name__}: {exc})") from None
+    return Calibration(material, projector)
+
+
+def dumps(calibration: Calibration) -> bytes:
+    """UTF-8 JSON bytes of a calibration (indented, strict: no NaN)."""
+    return (json.dumps(to_json_dict(calibration), indent=2, allow_nan=False) + "\n").encode("utf-8")
+
+
+def loads(text: str | bytes, source: str = "<json>") -> Calibration:
+    """Parse calibration JSON text."""
+    try:
+        d = json.loads(text)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise FileFormatError(f"{source}: not valid JSON ({exc})") from None
+    return from_json_dict(d, source)
+
+
+def read_calibration(path: str | os.PathLike) -> Calibration:
+    """Read a calibration JSON file."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise FileFormatError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    return loads(raw, source=path.name)
+
+
+def write_calibration(path: str | os.PathLike, calibration: Calibration, *,
+                      force: bool = False) -> Path:
+    """Write a calibration JSON file atomically; an existing file needs ``force``."""
+    return atomic_write(path, dumps(calibration), force=force)
+
+
+def update_calibration(path: str | os.PathLike, *, material: MaterialCalibration | None = None,
+                       projector: ProjectorCalibration | None = None,
+                       force: bool = False) -> Calibration:
+    """Add a material and/or projector part to a calibration file, keeping the other part.
+
+    A missing file is created.  Replacing a part the file already holds, or
+    overwriting a file that is not a calibration, needs ``force``.
+
+    Returns
+    -------
+    Calibration
+        What was written.
+
+    Raises
+    ------
+    OutputExistsError
+        If the file already holds the part and ``force`` is false.
+    FileFormatError
+        If the existing file is not a readable calibration and ``force`` is false.
+    CalibrationError
+        If the projector's intensities do not overlap the material's domain.
+    """
+    path = Path(path)
+    if material is None and projector is None:
+        raise CalibrationError("update_calibration needs a material or a projector part to write")
+    existing = None
+    if path.exists():
+        try:
+            existing = read_calibration(path)
+        except FileFormatError:
+            if not force:
+                raise
+    if existing is not None and not force:
+        for name, new in (("material", material), ("projector", projector)):
+            if new is not None and getattr(existing, name) is not None:
+                raise OutputExistsError(
+                    f"{path} already holds a {name} calibration; pass --force to replace it")
+    if existing is not None:
+        material = material if material is not None else existing.material
+        projector = projector if projector is not None else existing.projector
+    merged = Calibration(material, projector)
+    write_calibration(path, merged, force=True)
+    return merged

@@ -1,0 +1,205 @@
+"""Adaptive composite Gauss quadrature for cumulative integrals, and its inverse.
+
+Every integral of the disk design is cumulative, ``F(x) = int_a^x f``, with ``f >= 0``
+(``psi**nu`` for eq. 6, ``lambda**-nu`` for eq. 4, ``sqrt(1 - psi'**2)`` for the
+height).  Two hazards (PHYSICS.md section 4, "Hazards"):
+
+* the pole of a closed disk, ``f ~ (x - a)**beta`` with ``beta = nu``: the first panel
+  uses a Gauss--Jacobi rule with weight ``(x - a)**beta``, folded into the weights
+  (``w_j / t_j**beta``), so ``F`` keeps full *relative* accuracy down to ``x -> a``;
+* algebraic end-point singularities elsewhere (``sqrt`` at the embedding limit,
+  ``psi**nu`` at the far pole of a sphere): panels are bisected where the Gauss rule
+  on a panel and on its two halves disagree, which grades the mesh geometrically
+  towards the singularity.
+
+A panel is accepted when ``|whole - halves| <= max(rtol * halves, atol)``, with
+``atol = 1e-2 * rtol * |F(b)|`` so a singular end converges; the sum of the two halves
+is kept.  ``F`` at arbitrary points adds a Gauss rule on the partial panel.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Callable
+
+import numpy as np
+from numpy.polynomial.legendre import leggauss
+from scipy.special import roots_jacobi
+
+Integrand = Callable[[np.ndarray], np.ndarray]
+
+#: Gauss nodes per panel.  20 nodes resolve an analytic integrand to rounding on a
+#: panel a few times narrower than its distance to the nearest singularity.
+DEFAULT_ORDER = 20
+#: Relative tolerance per panel.
+DEFAULT_RTOL = 1e-13
+_MAX_LEVELS = 64
+
+
+@lru_cache(maxsize=None)
+def _rule(order: int, beta: float) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes ``t`` in (0, 1) and weights for ``int_0^1 f(t) dt``, exact for t**beta*poly."""
+    if beta == 0.0:
+        x, w = leggauss(order)
+        return (x + 1.0) / 2.0, w / 2.0
+    x, w = roots_jacobi(order, 0.0, beta)
+    t = (x + 1.0) / 2.0
+    return t, w / 2.0 ** (1.0 + beta) / t**beta
+
+
+def _panels(f: Integrand, left: np.ndarray, right: np.ndarray, pole: np.ndarray,
+            order: int, beta: float) -> np.ndarray:
+    """Gauss rule on each panel ``[left, right]`` (``(P,)``); ``pole`` rows use Jacobi."""
+    t_l, w_l = _rule(order, 0.0)
+    width = right - left
+    if beta == 0.0 or not pole.any():
+        nodes = left[:, None] + width[:, None] * t_l
+        return width * (f(nodes.ravel()).reshape(nodes.shape) @ w_l)
+    t_j, w_j = _rule(order, beta)
+    t = np.where(pole[:, None], t_j, t_l)
+    w = np.where(pole[:, None], w_j, w_l)
+    nodes = left[:, None] + width[:, None] * t
+    return width * np.einsum("ij,ij->i", f(nodes.ravel()).reshape(nodes.shape), w)
+
+
+@dataclass(frozen=True, eq=False)
+class Cumulative:
+    """``F(x) = int_a^x f`` on ``[a, b]``, callable on arrays.
+
+    Attributes
+    ----------
+    edges : (P+1,) float64
+        Accepted panel edges, ``edges[0] = a``, ``edges[-1] = b``.
+    values : (P+1,) float64
+        ``F(edges)``, non-decreasing for ``f >= 0``.
+    converged : bool
+        Whether every panel met the tolerance within the refinement budget.
+    error_estimate : float
+        Sum of the per-panel ``|whole - halves|`` differences (an upper estimate).
+    """
+
+    f: Integrand
+    edges: np.ndarray
+    values: np.ndarray
+    order: int
+    beta: float
+    converged: bool
+    error_estimate: float
+
+    @property
+    def a(self) -> float:
+        return float(self.edges[0])
+
+    @property
+    def b(self) -> float:
+        return float(self.edges[-1])
+
+    def panel_index(self, x: np.ndarray) -> np.ndarray:
+        return np.clip(np.searchsorted(self.edges, x, side="right") - 1, 0, self.edges.size - 2)
+
+    def __call__(self, x) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        flat = np.clip(x.ravel(), self.a, self.b)
+        k = self.panel_index(flat)
+        out = self.values[k] + _panels(self.f, self.edges[k], flat, k == 0, self.order, self.beta)
+        return out.reshape(x.shape)
+
+    def solve(self, u, *, max_iter: int = 200) -> np.ndarray:
+        """``x`` with ``F(x) = u`` for ``u`` in ``[F(a), F(b)]`` (safeguarded Newton).
+
+        Brackets each root between panel edges, starts from the secant there, takes
+        Newton steps with ``F' = f`` and bisects whenever a step leaves the bracket,
+        so it converges even where ``f -> 0`` (a flat ``F``).
+        """
+        u = np.asarray(u, dtype=float)
+        target = np.clip(u.ravel(), self.values[0], self.values[-1])
+        k = np.clip(np.searchsorted(self.values, target, side="right") - 1, 0, self.edges.size - 2)
+        lo, hi = self.edges[k].copy(), self.edges[k + 1].copy()
+        f_lo, f_hi = self.values[k] - target, self.values[k + 1] - target
+        span = f_hi - f_lo
+        with np.errstate(invalid="ignore", divide="ignore"):
+            x = np.where(span > 0, lo - f_lo * (hi - lo) / span, lo)
+        x = np.clip(x, lo, hi)
+        scale = max(abs(self.a), abs(self.b))
+        active = np.arange(x.size)
+        for _ in range(max_iter):
+            if active.size == 0:
+                break
+            xa = x[active]
+            residual = self(xa) - target[active]
+            lo[active] = np.where(residual <= 0, xa, lo[active])
+            hi[active] = np.where(residual >= 0, xa, hi[active])
+            with np.errstate(invalid="ignore", divide="ignore"):
+                step = residual / self.f(xa)
+                new = xa - step
+            bad = ~np.isfinite(new) | (new < lo[active]) | (new > hi[active])
+            new = np.where(bad, 0.5 * (lo[active] + hi[active]), new)
+            x[active] = new
+            done = (residual == 0) | (np.abs(new - xa) <= 4e-16 * scale) | (
+                hi[active] - lo[active] <= 4e-16 * scale)
+            active = active[~done]
+        return x.reshape(u.shape)
+
+
+def integrate(f: Integrand, a: float, b: float, *, breakpoints=(), beta: float = 0.0,
+              order: int = DEFAULT_ORDER, rtol: float = DEFAULT_RTOL,
+              initial: int = 4) -> Cumulative:
+    """Cumulative integral of ``f >= 0`` on ``[a, b]`` by adaptive composite Gauss rules.
+
+    Parameters
+    ----------
+    f : callable
+        Vectorised integrand, ``(N,) float64 -> (N,) float64``, finite inside ``(a, b)``.
+    a, b : float
+        Interval, ``a < b`` (same unit as ``x``, mm here).
+    breakpoints : sequence of float
+        Points where ``f`` is not smooth (knots of a spline); panels start there.
+    beta : float
+        ``f ~ (x - a)**beta`` at ``a`` (``beta > 0`` switches on the Jacobi pole panel).
+    order : int
+        Gauss nodes per panel (knob: more nodes, fewer panels).
+    rtol : float
+        Relative tolerance per panel.
+    initial : int
+        Panels per span between breakpoints before refinement.
+    """
+    spans = np.unique(np.concatenate([[a, b], np.asarray(breakpoints, float)]))
+    spans = spans[(spans >= a) & (spans <= b)]
+    frac = np.linspace(0.0, 1.0, initial + 1)
+    edges = (spans[:-1, None] + np.diff(spans)[:, None] * frac).ravel()
+    edges = np.unique(edges)
+    left, right = edges[:-1], edges[1:]
+    whole = _panels(f, left, right, left == a, order, beta)
+    keep: list[tuple[np.ndarray, ...]] = []
+    atol = 0.0
+    error = 0.0
+    converged = False
+    for _ in range(_MAX_LEVELS):
+        mid = 0.5 * (left + right)
+        halves = np.stack([_panels(f, left, mid, left == a, order, beta),
+                           _panels(f, mid, right, np.zeros_like(mid, bool), order, beta)])
+        both = halves.sum(axis=0)
+        diff = np.abs(whole - both)
+        total = sum(float(k[3].sum() + k[4].sum()) for k in keep) + float(both.sum())
+        atol = max(atol, 1e-2 * rtol * abs(total), 1e-300)
+        ok = diff <= np.maximum(rtol * np.abs(both), atol)
+        ok |= (right - left) <= 8e-16 * max(abs(a), abs(b))  # cannot split further
+        error += float(diff[ok].sum())
+        keep.append((left[ok], mid[ok], right[ok], halves[0][ok], halves[1][ok]))
+        if ok.all():
+            converged = True
+            break
+        bad = ~ok
+        left = np.concatenate([left[bad], mid[bad]])
+        right = np.concatenate([mid[bad], right[bad]])
+        whole = np.concatenate([halves[0][bad], halves[1][bad]])
+    else:
+        error += float(np.abs(whole).sum())
+        keep.append((left, 0.5 * (left + right), right, whole / 2, whole / 2))
+    lefts = np.concatenate([np.concatenate([k[0], k[1]]) for k in keep])
+    pieces = np.concatenate([np.concatenate([k[3], k[4]]) for k in keep])
+    order_ = np.argsort(lefts, kind="stable")
+    lefts, pieces = lefts[order_], pieces[order_]
+    edges = np.append(lefts, b)
+    values = np.concatenate([[0.0], np.cumsum(pieces)])
+    return Cumulative(f, edges, values, order, float(beta), converged, error)

@@ -1,0 +1,190 @@
+"""Hinge topology and the dihedral angle with its analytic gradient and Hessian.
+
+A *hinge* is an interior edge with its two faces.  Its four vertices are ordered::
+
+              x2
+             /  \\          face A = (x0, x1, x2), counter-clockwise
+           x0 -- x1        face B = (x1, x0, x3), counter-clockwise
+             \\  /
+              x3
+
+The signed dihedral angle ``theta`` is the rotation from the normal of A to the
+normal of B about the edge direction ``x1 - x0``; it is 0 for a flat pair and
+symmetric under swapping the faces.  Gradient after Wardetzky et al., "Discrete
+quadratic curvature energies" (CAGD 2007); the Hessian is the exact derivative of
+that gradient, written (as in Tamstorf & Grinspun, "Discrete bending forces and their
+Jacobians", Graphical Models 2013) with the face normals ``n``, heights ``h`` and the
+in-plane unit altitudes ``m``: ``d n / d x_l = -m_l n^T / h_l`` for a vertex ``l``
+of the face.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from maskgen.errors import GeometryError
+
+
+@dataclass(frozen=True, eq=False)
+class Topology:
+    """Connectivity built once per mesh.
+
+    Attributes
+    ----------
+    hinges : (E, 4) int64
+        Vertices ``(x0, x1, x2, x3)`` of each interior edge, ordered as above.
+    face_hinge : (F, 3) int64
+        Hinge across the edge opposite local vertex ``i`` of each face; -1 on a
+        boundary (free) edge.
+    stencil : (F, 6) int64
+        The face's own vertices, then the vertex across each of its edges (the
+        face's own opposite vertex where the edge is a boundary, as padding).
+    slot : (F, 3, 4) int64
+        Position in ``stencil`` of each hinge vertex, for the hinge at each edge.
+    hinge_faces, hinge_local : (E, 2) int64
+        Faces A and B of each hinge, and the local index (0..2) of the vertex each
+        face has opposite the hinge edge.
+    """
+
+    hinges: np.ndarray
+    face_hinge: np.ndarray
+    stencil: np.ndarray
+    slot: np.ndarray
+    hinge_faces: np.ndarray
+    hinge_local: np.ndarray
+
+    @property
+    def n_hinges(self) -> int:
+        return len(self.hinges)
+
+
+def build_topology(faces: np.ndarray, n_vertices: int) -> Topology:
+    """Edges, hinges and the six-vertex face stencils of ``faces (F, 3) int64``.
+
+    Faces must be consistently counter-clockwise; an edge shared by more than two
+    faces, or traversed twice in the same direction, raises :class:`GeometryError`.
+    """
+    n_faces = len(faces)
+    local = np.arange(3)
+    tail = faces[:, (local + 1) % 3].ravel()      # edge opposite vertex i: v[i+1] -> v[i+2]
+    head = faces[:, (local + 2) % 3].ravel()
+    key = np.minimum(tail, head) * n_vertices + np.maximum(tail, head)
+    _, edge_id, count = np.unique(key, return_inverse=True, return_counts=True)
+    if np.any(count > 2):
+        raise GeometryError(f"{int(np.sum(count > 2))} edge(s) are shared by more than two "
+                            "faces; the relaxer needs a manifold mesh")
+    order = np.argsort(edge_id, kind="stable")
+    ids = edge_id[order]
+    first = np.flatnonzero(np.r_[True, ids[1:] != ids[:-1]])
+    paired = first[count[ids[first]] == 2]
+    side_a, side_b = order[paired], order[paired + 1]   # flat indices f * 3 + i
+    if np.any(tail[side_a] != head[side_b]):
+        raise GeometryError("faces are not consistently oriented (an interior edge is "
+                            "traversed twice in the same direction)")
+    fa, ia = np.divmod(side_a, 3)
+    fb, ib = np.divmod(side_b, 3)
+    hinges = np.column_stack([tail[side_a], head[side_a], faces[fa, ia], faces[fb, ib]])
+    n_hinges = len(hinges)
+
+    face_hinge = np.full((n_faces, 3), -1, np.int64)
+    face_hinge[fa, ia] = np.arange(n_hinges)
+    face_hinge[fb, ib] = np.arange(n_hinges)
+    stencil = np.concatenate([faces, faces], axis=1)
+    stencil[fa, 3 + ia] = faces[fb, ib]
+    stencil[fb, 3 + ib] = faces[fa, ia]
+
+    # Face A sees (x0, x1, x2, x3) at local (i+1, i+2, i, 3+i); face B at (i+2, i+1, 3+i, i).
+    slot = np.zeros((n_faces, 3, 4), np.int64)
+    slot[:, :, 0] = (local + 1) % 3
+    slot[:, :, 1] = (local + 2) % 3
+    slot[:, :, 2] = local
+    slot[:, :, 3] = 3 + local
+    slot[fb, ib] = np.column_stack([(ib + 2) % 3, (ib + 1) % 3, 3 + ib, ib])
+    return Topology(hinges=hinges, face_hinge=face_hinge, stencil=stencil, slot=slot,
+                    hinge_faces=np.column_stack([fa, fb]),
+                    hinge_local=np.column_stack([ia, ib]))
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.einsum("...i,...i->...", a, b)
+
+
+def dihedral_angle(xh: np.ndarray) -> np.ndarray:
+    """Signed dihedral angles ``(E,)`` rad of hinges with positions ``xh (E, 4, 3)``.
+
+    A degenerate face gives angle 0 (the caller guards degeneracy separately).
+    """
+    x0, x1, x2, x3 = xh[:, 0], xh[:, 1], xh[:, 2], xh[:, 3]
+    e = x1 - x0
+    na = _cross(e, x2 - x0)
+    nb = _cross(x3 - x1, e)
+    sin_part = _dot(_cross(na, nb), e) / np.sqrt(_dot(e, e))
+    return np.arctan2(sin_part, _dot(na, nb))
+
+
+def dihedral_derivatives(xh: np.ndarray, hessian: bool = True):
+    """Dihedral angle, gradient and (optionally) Hessian for ``xh (E, 4, 3)`` mm.
+
+    Returns
+    -------
+    theta : (E,) float64, rad
+    grad : (E, 4, 3) float64, rad/mm
+    hess : (E, 4, 3, 4, 3) float64, rad/mm^2, or None when ``hessian`` is False
+    """
+    x0, x1 = xh[:, 0], xh[:, 1]
+    e = x1 - x0
+    len2 = _dot(e, e)
+    length = np.sqrt(len2)
+    theta = dihedral_angle(xh)
+    # Per face F in (A, B): its vertices as hinge indices, counter-clockwise about n_F.
+    faces_local = ((0, 1, 2), (1, 0, 3))
+    grad = np.zeros(xh.shape)
+    parts = []
+    for apex, verts in ((2, faces_local[0]), (3, faces_local[1])):
+        p = xh[:, verts]                                   # (E, 3, 3)
+        big_n = _cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        twice_area = np.sqrt(_dot(big_n, big_n))
+        n = big_n / twice_area[:, None]
+        s = _dot(xh[:, apex] - x0, e) / len2               # foot of the apex on the edge
+        h = twice_area / length
+        g_apex = -n / h[:, None]
+        coeff = np.zeros((len(xh), 4))
+        coeff[:, 0], coeff[:, 1], coeff[:, apex] = -(1 - s), -s, 1.0
+        grad += coeff[:, :, None] * g_apex[:, None, :]
+        parts.append((verts, apex, p, n, h, s, g_apex, coeff, twice_area))
+    if not hessian:
+        return theta, grad, None
+
+    hess = np.zeros((len(xh), 4, 3, 4, 3))
+    for verts, apex, p, n, h, s, g_apex, coeff, twice_area in parts:
+        # Unit altitudes m_l (toward vertex l) and heights h_l of this face.
+        opposite = p[:, [2, 0, 1]] - p[:, [1, 2, 0]]      # edge opposite local l, ccw
+        olen = np.sqrt(_dot(opposite, opposite))
+        m = _cross(n[:, None, :], opposite) / olen[..., None]
+        hl = twice_area[:, None] / olen                     # (E, 3)
+        m_apex = m[:, 2]
+        grad_h = np.zeros((len(xh), 4, 3))                  # d h / d x_l
+        grad_h[:, 0] = -(1 - s)[:, None] * m_apex
+        grad_h[:, 1] = -s[:, None] * m_apex
+        grad_h[:, apex] = m_apex
+        grad_s = np.zeros((len(xh), 4, 3))                  # d s / d x_l
+        grad_s[:, apex] = e / len2[:, None]
+        grad_s[:, 1] = (xh[:, apex] - x0) / len2[:, None] - 2 * (s / len2)[:, None] * e
+        grad_s[:, 0] = -grad_s[:, 1] - grad_s[:, apex]
+        # d g_apex / d x_l = -(dn/dx_l) / h + n (dh/dx_l)^T / h^2, with dn/dx_l = -m_l n^T / h_l
+        dg = (n[:, None, :, None] * grad_h[:, :, None, :]) / (h ** 2)[:, None, None, None]
+        for local, vertex in enumerate(verts):
+            dg[:, vertex] += (m[:, local, :, None] * n[:, None, :]) / (h * hl[:, local])[:, None, None]
+        # grad_k = coeff_k g_apex  ->  H_kl = coeff_k dg_l + g_apex (d coeff_k / d x_l)^T
+        hess += np.einsum("ek,elij->ekilj", coeff, dg)
+        outer = g_apex[:, None, :, None] * grad_s[:, :, None, :]   # (E, l, i, j)
+        hess[:, 0] += outer.transpose(0, 2, 1, 3)
+        hess[:, 1] -= outer.transpose(0, 2, 1, 3)
+    return theta, grad, hess

@@ -1,0 +1,365 @@
+"""Discrete Koiter-type shell energy with analytic gradient and Hessian (PHYSICS.md s. 5).
+
+Per unit target area, with the metric strain ``M = abar^-1 a - I``::
+
+    W = (t/8) [alpha (tr M)^2 + 2 beta tr M^2]
+        + (t^3/24) [alpha (tr abar^-1 b)^2 + 2 beta tr (abar^-1 b)^2]
+
+integrated over the target area ``sqrt(det abar) dA_ref``; rest curvature is zero.
+
+Material constants.  With the Green strain ``eps = (a - abar)/2`` this is plane-stress
+linear elasticity, ``W = (t/2) [lambda_2D (tr eps)^2 + 2 mu tr eps^2]`` plus its
+``z^2``-moment for bending, so ``alpha = E nu / (1 - nu^2)`` and
+``beta = E / (2 (1 + nu))``.  An incompressible sheet (nu = 1/2, E = 3 mu) gives
+**alpha = 2 mu, beta = mu**: the defaults ``alpha=2.0, beta=1.0`` measure energies in
+units of the 3D shear modulus ``mu`` times mm^3 (mu * mm^3; with mu in MPa that is mJ).
+This is 1/4 of MorphoShell's stretching term (RELAXER-NOTES.md).  A cylinder of
+radius r has bending energy density ``(t^3/24)(alpha + 2 beta)/r^2``.
+
+Discretisation.  Positions are per vertex (no extra unknowns).  Stretching is exact
+per linear triangle: ``a = F^T F`` and ``abar_e = E^T abar E`` in the reference edge
+basis ``E = [p1 - p0, p2 - p0]``.  Bending uses the per-face second fundamental form
+of a linear (Crouzeix-Raviart) interpolation of mid-edge normals, as in Grinspun et
+al., "Computing discrete shape operators on general meshes" (Eurographics 2006) and
+libshell's mid-edge formulations: in the edge basis
+
+    b = 2 [[c0 + c1, c0], [c0, c0 + c2]],   c_i = hbar_i * w_i * theta_i,
+
+with ``theta_i`` the dihedral angle at the edge opposite vertex ``i`` (Grinspun et
+al., "Discrete shells", SCA 2003), ``hbar_i`` the target height of the face over that
+edge and ``w_i = hbar_i / (hbar_i + hbar_i')`` the share of the hinge rotation that
+falls on this face (1/2 on symmetric pairs, libshell's mid-edge *average*).  The
+linearised ``c_i`` (heights from the target metric, angle instead of
+``sin``) make ``W_bend`` a fixed quadratic form in the three angles of each face.  A
+free (boundary) edge has no hinge: ``theta = 0`` there.
+"""
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from maskgen.errors import GeometryError
+from maskgen.relax import _hinge
+from maskgen.relax.types import Mesh, MetricField
+
+#: Shear modulus units: incompressible plane stress, nu = 1/2.
+ALPHA_INCOMPRESSIBLE = 2.0
+BETA_INCOMPRESSIBLE = 1.0
+
+# F = X @ _D maps the three vertex positions (3, 3) to the edge vectors (3, 2).
+_D = np.array([[-1.0, -1.0], [1.0, 0.0], [0.0, 1.0]])
+
+
+class HessianProjection(enum.Enum):
+    """How element Hessian blocks are treated before assembly.
+
+    ``NONE`` keeps the exact Hessian (indefinite away from a minimum); ``CLAMP``
+    projects each face block (stretch + bend, 18 x 18) to positive semi-definite by
+    clamping its negative eigenvalues to zero.
+    """
+
+    NONE = "none"
+    CLAMP = "clamp"
+
+
+@dataclass(frozen=True, eq=False)
+class EnergyParts:
+    """Energies of one deformed state.
+
+    Attributes
+    ----------
+    stretch, bend, total : float
+        Energies, mu * mm^3.
+    stretch_density, bend_density : (F,) float64
+        Per-face energy per unit target area, mu * mm.
+    """
+
+    stretch: float
+    bend: float
+    total: float
+    stretch_density: np.ndarray
+    bend_density: np.ndarray
+
+
+def _sym_inv(m: np.ndarray) -> np.ndarray:
+    det = m[:, 0, 0] * m[:, 1, 1] - m[:, 0, 1] ** 2
+    inv = np.empty_like(m)
+    inv[:, 0, 0], inv[:, 1, 1] = m[:, 1, 1] / det, m[:, 0, 0] / det
+    inv[:, 0, 1] = inv[:, 1, 0] = -m[:, 0, 1] / det
+    return inv
+
+
+class ShellEnergy:
+    """Stretch + bend energy of a deformed sheet, ``x (N, 3) float64`` mm.
+
+    Connectivity (hinges, six-vertex face stencils, the sparse pattern of the
+    Hessian) is built once here.  Degrees of freedom are ordered vertex-major, as in
+    ``x.ravel()``: DOF ``3 i + k`` is coordinate ``k`` of vertex ``i``.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Flat reference sheet, faces counter-clockwise.
+    metric : MetricField
+        Target metric ``abar`` (F, 2, 2) and thickness (F,) mm.
+    alpha, beta : float
+        Lame-like constants in units of the shear modulus mu (defaults: incompressible,
+        ``alpha = 2``, ``beta = 1``); energies come out in mu * mm^3.
+
+    Raises
+    ------
+    GeometryError
+        Metric and mesh of different sizes, clockwise or degenerate reference faces,
+        a non-manifold or inconsistently oriented mesh, or ``alpha``, ``beta`` out of
+        range.
+    """
+
+    def __init__(self, mesh: Mesh, metric: MetricField, *, alpha: float = ALPHA_INCOMPRESSIBLE,
+                 beta: float = BETA_INCOMPRESSIBLE) -> None:
+        if len(metric.abar) != mesh.n_faces:
+            raise GeometryError(f"metric has {len(metric.abar)} faces, mesh has {mesh.n_faces}")
+        if not (np.isfinite(alpha) and np.isfinite(beta) and beta > 0 and alpha + beta > 0):
+            raise GeometryError(f"alpha={alpha}, beta={beta} must be finite with beta > 0 and "
+                                "alpha + beta > 0 (positive-definite material)")
+        area_ref = mesh.face_areas()
+        if np.any(area_ref <= 1e-14 * np.max(np.abs(area_ref))):
+            raise GeometryError(f"{int(np.sum(area_ref <= 0))} reference face(s) are clockwise "
+                                "or degenerate; faces must be counter-clockwise with area > 0")
+        self.mesh, self.metric = mesh, metric
+        self.alpha, self.beta = float(alpha), float(beta)
+        self.topology = _hinge.build_topology(mesh.faces, mesh.n_vertices)
+        p = mesh.points[mesh.faces]
+        edges = np.stack([p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]], axis=-1)      # (F, 2, 2)
+        abar_e = np.einsum("fka,fkl,flb->fab", edges, metric.abar, edges)
+        self._g = _sym_inv(abar_e)                                              # abar_e^-1
+        det = abar_e[:, 0, 0] * abar_e[:, 1, 1] - abar_e[:, 0, 1] ** 2
+        self.target_areas = 0.5 * np.sqrt(det)                                  # (F,) mm^2
+        t = metric.thickness
+        self._stretch_k = self.target_areas * t / 8.0
+        self._bend_k = self._bending_quadratic_form(abar_e, t)
+        self._build_pattern()
+
+    # ------------------------------------------------------------------ set-up
+    def _bending_quadratic_form(self, abar_e: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """``K (F, 3, 3)``: ``W_bend = 1/2 theta^T K theta`` per face, mu * mm^3 / rad^2."""
+        topo = self.topology
+        length2 = np.stack([abar_e[:, 0, 0] + abar_e[:, 1, 1] - 2 * abar_e[:, 0, 1],
+                            abar_e[:, 1, 1], abar_e[:, 0, 0]], axis=1)  # edge opposite i
+        height = 2 * self.target_areas[:, None] / np.sqrt(length2)          # (F, 3) mm
+        # Share of each hinge's rotation on each side: the face normals sit at the
+        # centroids, a third of each face's height away from the edge.
+        fa, fb = topo.hinge_faces.T
+        ia, ib = topo.hinge_local.T
+        h_a, h_b = height[fa, ia], height[fb, ib]
+        weight = np.zeros_like(height)
+        weight[fa, ia] = 0.5 #h_a / (h_a + h_b)
+        weight[fb, ib] = 0.5 #h_b / (h_a + h_b)
+        c = height * weight                                                  # (F, 3) mm
+        basis = np.zeros((3, 2, 2))
+        basis[0] = 2.0
+        basis[1, 0, 0] = basis[2, 1, 1] = 2.0
+        d = np.einsum("fab,ibc,fi->fiac", self._g, basis, c)                # abar^-1 C_i
+        tr = np.einsum("fiaa->fi", d)
+        trdd = np.einsum("fiab,fjba->fij", d, d)
+        scale = 2.0 * self.target_areas * t ** 3 / 24.0
+        return scale[:, None, None] * (self.alpha * tr[:, :, None] * tr[:, None, :]
+                                       + 2 * self.beta * trdd)
+
+    def _build_pattern(self) -> None:
+        """CSR pattern of the Hessian and the map from block entries to its data."""
+        n = 3 * self.mesh.n_vertices
+        dof = (3 * self.topology.stencil[:, :, None] + np.arange(3)).reshape(-1, 18)
+        rows = np.broadcast_to(dof[:, :, None], (len(dof), 18, 18)).ravel()
+        cols = np.broadcast_to(dof[:, None, :], (len(dof), 18, 18)).ravel()
+        keys, self._entry = np.unique(rows * n + cols, return_inverse=True)
+        self._entry = self._entry.ravel()
+        self._indices = (keys % n).astype(np.int32)
+        self._indptr = np.zeros(n + 1, np.int64)
+        np.cumsum(np.bincount(keys // n, minlength=n), out=self._indptr[1:])
+        self._nnz = len(keys)
+
+    # --------------------------------------------------------------- properties
+    @property
+    def n_vertices(self) -> int:
+        return self.mesh.n_vertices
+
+    @property
+    def force_scale(self) -> float:
+        """Gradient norm of an O(1) metric strain, ``(alpha + 2 beta) t L`` in mu * mm^2.
+
+        ``L`` is the square root of the target area and ``t`` the area-weighted mean
+        thickness; the solver's relative stopping test divides by it.
+        """
+        area = self.target_areas.sum()
+        t = np.sum(self.metric.thickness * self.target_areas) / area
+        return float((self.alpha + 2 * self.beta) * t * np.sqrt(area))
+
+    # ----------------------------------------------------------------- kernels
+    def _check(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=np.float64)
+        if x.shape != (self.mesh.n_vertices, 3):
+            raise GeometryError(f"x must be ({self.mesh.n_vertices}, 3); got {x.shape}")
+        return x
+
+    def _stretch(self, xf: np.ndarray, order: int):
+        """Stretch energy per face and, for ``order`` >= 1, 2, its derivatives."""
+        fm = np.einsum("fik,ia->fka", xf, _D)                              # (F, 3, 2)
+        a = np.einsum("fka,fkb->fab", fm, fm)
+        g = self._g
+        ga = g @ a
+        tr_m = ga[:, 0, 0] + ga[:, 1, 1] - 2.0
+        m = ga - np.eye(2)
+        tr_m2 = np.einsum("fab,fba->f", m, m)
+        k = self._stretch_k
+        energy = k * (self.alpha * tr_m ** 2 + 2 * self.beta * tr_m2)
+        if order == 0:
+            return energy, None, None
+        stress = 4 * k[:, None, None] * (self.alpha * tr_m[:, None, None] * g
+                                         + 2 * self.beta * (ga @ g - g))   # dW/da * 2
+        dw_df = fm @ stress                                                  # (F, 3, 2)
+        grad = np.einsum("fka,ia->fik", dw_df, _D)                           # (F, 3, 3)
+        if order == 1:
+            return energy, grad, None
+        fg = fm @ g
+        fgf = fg @ fm.transpose(0, 2, 1)
+        c = 4 * k                                                            # = A t / 2
+        hf = (np.einsum("fab,kl->fkalb", stress, np.eye(3))
+              + c[:, None, None, None, None] * (
+                  2 * self.alpha * np.einsum("fka,flb->fkalb", fg, fg)
+                  + 2 * self.beta * (np.einsum("fla,fkb->fkalb", fg, fg)
+                                     + np.einsum("fab,fkl->fkalb", g, fgf))))
+        hess = np.einsum("ia,fkalb,jb->fikjl", _D, hf, _D)                   # (F, 3,3,3,3)
+        return energy, grad, hess
+
+    def _angles(self, x: np.ndarray, order: int):
+        topo = self.topology
+        xh = x[topo.hinges]
+        if order == 0:
+            return _hinge.dihedral_angle(xh), None, None
+        return _hinge.dihedral_derivatives(xh, hessian=order >= 2)
+
+    def _face_angles(self, theta: np.ndarray) -> np.ndarray:
+        fh = self.topology.face_hinge
+        return np.where(fh >= 0, theta[np.maximum(fh, 0)] if len(theta) else 0.0, 0.0)
+
+    def _degenerate(self, x: np.ndarray) -> bool:
+        """True if a deformed face has (numerically) zero area: angles are undefined."""
+        if self.topology.n_hinges == 0:
+            return False
+        p = x[self.mesh.faces]
+        n = _hinge._cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        ref = np.sqrt(self.target_areas)
+        return bool(np.any(np.sqrt(_hinge._dot(n, n)) <= 1e-12 * ref * ref))
+
+    def _evaluate(self, x: np.ndarray, order: int, projection=HessianProjection.NONE):
+        x = self._check(x)
+        if not np.all(np.isfinite(x)):
+            return np.nan, None, None, None
+        if self._degenerate(x):
+            return np.inf, None, None, None
+        topo = self.topology
+        xf = x[self.mesh.faces]
+        e_s, g_s, h_s = self._stretch(xf, order)
+        theta, g_theta, h_theta = self._angles(x, order)
+        psi = self._face_angles(theta)
+        kpsi = np.einsum("fij,fj->fi", self._bend_k, psi)                  # dW_bend/dtheta
+        e_b = 0.5 * np.einsum("fi,fi->f", psi, kpsi)
+        if order == 0:
+            return (e_s, e_b), None, None, None
+        nv = self.mesh.n_vertices
+        grad = np.zeros((nv, 3))
+        for c in range(3):
+            grad[:, c] = np.bincount(self.mesh.faces.ravel(), g_s[:, :, c].ravel(), nv)
+        if topo.n_hinges:
+            inner = topo.face_hinge >= 0
+            tau = np.bincount(topo.face_hinge[inner], kpsi[inner], topo.n_hinges)
+            for c in range(3):
+                grad[:, c] += np.bincount(topo.hinges.ravel(),
+                                          (tau[:, None] * g_theta[:, :, c]).ravel(), nv)
+        if order == 1:
+            return (e_s, e_b), grad, None, None
+        blocks = self._face_blocks(h_s, g_theta, h_theta, kpsi)
+        if projection is HessianProjection.CLAMP:
+            w, v = np.linalg.eigh(blocks)
+            blocks = np.einsum("fij,fj,fkj->fik", v, np.maximum(w, 0.0), v)
+        data = np.bincount(self._entry, blocks.ravel(), self._nnz)
+        n = 3 * nv
+        hess = sp.csr_matrix((data, self._indices, self._indptr), shape=(n, n))
+        return (e_s, e_b), grad, hess, blocks
+
+    def _face_blocks(self, h_s, g_theta, h_theta, kpsi) -> np.ndarray:
+        """Per-face Hessian blocks ``(F, 18, 18)`` on the six-vertex stencil."""
+        topo = self.topology
+        nf = self.mesh.n_faces
+        blocks = np.zeros((nf, 6, 3, 6, 3))
+        blocks[:, :3, :, :3, :] = h_s
+        if topo.n_hinges == 0:
+            return blocks.reshape(nf, 18, 18)
+        inner = topo.face_hinge >= 0
+        hinge = np.maximum(topo.face_hinge, 0)
+        rows = np.arange(nf)
+        jac = np.zeros((nf, 3, 6, 3))                                        # d theta_i / d x_s
+        for i in range(3):
+            g_i = g_theta[hinge[:, i]] * inner[:, i, None, None]
+            h_i = h_theta[hinge[:, i]] * (kpsi[:, i] * inner[:, i])[:, None, None, None, None]
+            for k in range(4):
+                sk = topo.slot[:, i, k]
+                jac[rows, i, sk] += g_i[:, k]
+                for m in range(4):
+                    blocks[rows, sk, :, topo.slot[:, i, m], :] += h_i[:, k, :, m, :]
+        blocks += np.einsum("fiac,fij,fjbd->facbd", jac, self._bend_k, jac)
+        return blocks.reshape(nf, 18, 18)
+
+    # ------------------------------------------------------------------ public
+    def energy(self, x: np.ndarray) -> float:
+        """Total energy, mu * mm^3, of positions ``x (N, 3)`` mm.
+
+        NaN if ``x`` has non-finite entries; +inf if a deformed face is degenerate
+        (zero area: its dihedral angles are undefined), so a line search refuses it.
+        """
+        parts, *_ = self._evaluate(x, 0)
+        if np.isscalar(parts):
+            return float(parts)
+        return float(parts[0].sum() + parts[1].sum())
+
+    def gradient(self, x: np.ndarray) -> np.ndarray:
+        """Gradient ``(N, 3) float64``, mu * mm^2 (NaN-filled where undefined)."""
+        _, grad, _, _ = self._evaluate(x, 1)
+        return np.full((self.mesh.n_vertices, 3), np.nan) if grad is None else grad
+
+    def hessian(self, x: np.ndarray,
+                projection: HessianProjection = HessianProjection.NONE) -> sp.csr_matrix:
+        """Sparse Hessian ``(3N, 3N)`` CSR, mu * mm, vertex-major DOFs.
+
+        ``projection=HessianProjection.CLAMP`` makes every face block positive
+        semi-definite first (the assembled matrix is then PSD).
+        """
+        _, _, hess, _ = self._evaluate(x, 2, HessianProjection(projection))
+        if hess is None:
+            raise GeometryError("Hessian undefined: x is non-finite or has a degenerate face")
+        return hess
+
+    def evaluate(self, x: np.ndarray, projection: HessianProjection = HessianProjection.NONE):
+        """``(energy, gradient (N, 3), hessian (3N, 3N) CSR)`` in one pass.
+
+        Energy is NaN/inf (gradient and Hessian None) where :meth:`energy` says so.
+        """
+        parts, grad, hess, _ = self._evaluate(x, 2, HessianProjection(projection))
+        if grad is None:
+            return float(parts if np.isscalar(parts) else np.nan), None, None
+        return float(parts[0].sum() + parts[1].sum()), grad, hess
+
+    def parts(self, x: np.ndarray) -> EnergyParts:
+        """Stretch and bend energies, total and per-face densities (:class:`EnergyParts`)."""
+        parts, *_ = self._evaluate(x, 0)
+        if np.isscalar(parts):
+            nan = np.full(self.mesh.n_faces, parts)
+            return EnergyParts(float(parts), float(parts), float(parts), nan, nan.copy())
+        e_s, e_b = parts
+        return EnergyParts(stretch=float(e_s.sum()), bend=float(e_b.sum()),
+                           total=float(e_s.sum() + e_b.sum()),
+                           stretch_density=e_s / self.target_areas,
+                           bend_density=e_b / self.target_areas)

@@ -1,0 +1,279 @@
+"""Mesher: conforming, graded triangulations of a flat reference sheet.
+
+A pure numpy / scipy / shapely route (no Triangle, no gmsh):
+
+1. the sheet outline, its holes, constraint lines and lit/dark interfaces are noded
+   into one planar straight-line graph and each edge is resampled by the size
+   function (neighbouring regions share the very same vertices);
+2. interior vertices come from patches of hexagonal lattices, one per size band;
+3. constraint edges are recovered by conforming Delaunay splitting (scipy's qhull);
+4. free vertices are spring-smoothed with re-triangulation, constraint vertices held;
+5. faces outside the sheet or in its holes are removed by a centroid test; faces
+   are counter-clockwise; the lit label comes from the face centroid.
+
+No face straddles a lit/dark interface: every interface is a chain of mesh edges::
+
+      dark | lit            dark |\\ lit
+    -------+-------   ->   ------+-\\----      interface = union of mesh edges
+           |                     |  \\
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+import shapely
+from shapely.geometry import MultiPolygon, Point, Polygon
+
+from maskgen.errors import GeometryError
+from maskgen.layout import Layout, as_multipolygon
+from maskgen.relax._mesh_conform import conform, smooth, triangle_angles_deg
+from maskgen.relax._mesh_pslg import gather_segments, node_segments, resample_edges
+from maskgen.relax._mesh_sizing import SQRT3_2, SizeFunction, estimate_vertices, interior_points
+from maskgen.relax.types import Mesh
+
+#: Largest mesh the mesher agrees to build (vertices).
+MAX_VERTICES = 200_000
+
+
+def _length(name: str, value: float, *, allow_zero: bool = False) -> float:
+    ok = isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
+    if not ok or not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+        rng = "[0, inf)" if allow_zero else "(0, inf)"
+        raise GeometryError(f"{name}={value!r} must be a finite length in mm in {rng}")
+    return float(value)
+
+
+def _check_sheet(sheet: object) -> Polygon:
+    if not isinstance(sheet, Polygon):
+        raise GeometryError(f"sheet must be a shapely Polygon; got {type(sheet).__name__}")
+    if sheet.is_empty or not sheet.area > 0:
+        raise GeometryError("sheet polygon is empty or has zero area")
+    if not sheet.is_valid:
+        raise GeometryError(f"sheet polygon is invalid: {shapely.is_valid_reason(sheet)}")
+    if not np.all(np.isfinite(shapely.get_coordinates(sheet))):
+        raise GeometryError("sheet polygon has non-finite coordinates")
+    return sheet
+
+
+def _too_many(count: float, limit: int, size: float, diameter: float) -> None:
+    if count > limit:
+        raise GeometryError(
+            f"size={size:g} mm would need about {count:.3g} vertices on this {diameter:g} mm "
+            f"sheet (limit max_vertices={limit}); use a larger size or less refinement"
+        )
+
+
+def mesh_polygon(sheet: Polygon, *, constraints: Sequence = (),
+                 lit: MultiPolygon | Polygon | None = None, size: float,
+                 refine_points: np.ndarray | Sequence = (), refine_size: float | None = None,
+                 refine_radius: float | None = None, interface_size: float | None = None,
+                 grading: float = 0.3, smooth_iterations: int = 20, seed: int = 0,
+                 max_vertices: int = MAX_VERTICES) -> Mesh:
+    """Conforming, graded triangulation of a polygonal sheet (holes allowed).
+
+    Parameters
+    ----------
+    sheet : Polygon
+        Reference sheet, mm; interior rings are holes.
+    constraints : sequence of LineString, (M, 2, 2) or (K, 2) arrays
+        Lines the mesh must follow (clipped to the sheet), mm: each becomes a chain of
+        mesh edges.  ``(M, 2, 2)`` is a set of segments, ``(K, 2)`` a polyline.
+    lit : MultiPolygon, optional
+        Lit region, mm.  Its lit/dark interfaces are constraints too, and
+        ``region`` is 1 on faces whose centroid is lit, 0 elsewhere.
+    size : float
+        Far-field target edge length, mm.
+    refine_points : (K, 2) array_like
+        Points (tips) to refine around, mm.
+    refine_size : float, optional
+        Target edge length at ``refine_points``, mm (default ``size / 4``).
+    refine_radius : float, optional
+        Radius around each refinement point kept at ``refine_size``, mm (default
+        ``refine_size``).
+    interface_size : float, optional
+        Target edge length along constraints and interfaces, mm (default ``size``:
+        no refinement).
+    grading : float
+        Growth of the target size per unit distance from a refinement feature
+        (dimensionless, in (0, 10]); 0.3 grows elements by ~30 % per element.
+    smooth_iterations : int
+        Spring-smoothing iterations (each one Delaunay re-triangulation).
+    seed : int
+        Seeds the tiny jitter of the interior lattice (results are reproducible).
+    max_vertices : int
+        Refuse meshes estimated to need more vertices than this.
+
+    Returns
+    -------
+    Mesh
+        ``points (N, 2) float64`` mm, ``faces (F, 3) int64`` counter-clockwise,
+        ``region (F,) int64`` (1 lit, 0 dark), ``min_angle_deg`` the smallest angle.
+
+    Raises
+    ------
+    GeometryError
+        Empty/invalid sheet, non-positive or non-finite sizes, a mesh that would need
+        more than ``max_vertices`` vertices, or unrecoverable constraints.
+
+    Examples
+    --------
+    >>> from shapely.geometry import box
+    >>> m = mesh_polygon(box(0, 0, 10, 10), size=2.0)
+    >>> bool(m.face_areas().min() > 0), round(float(m.face_areas().sum()), 9)
+    (True, 100.0)
+    """
+    sheet = _check_sheet(sheet)
+    size = _length("size", size)
+    if not (isinstance(grading, (int, float)) and math.isfinite(grading) and 0 < grading <= 10):
+        raise GeometryError(f"grading={grading!r} must be a number in (0, 10]")
+    if isinstance(smooth_iterations, bool) or not isinstance(smooth_iterations, (int, np.integer)) \
+            or smooth_iterations < 0:
+        raise GeometryError(f"smooth_iterations={smooth_iterations!r} must be an integer >= 0")
+    points_in = np.asarray(refine_points, dtype=float).reshape(-1, 2) if len(refine_points) else np.zeros((0, 2))
+    if not np.all(np.isfinite(points_in)):
+        raise GeometryError("refine_points must be finite (mm)")
+    refine_size = _length("refine_size", size / 4 if refine_size is None else refine_size)
+    refine_radius = _length("refine_radius", refine_size if refine_radius is None else refine_radius,
+                            allow_zero=True)
+    interface_size = _length("interface_size", size if interface_size is None else interface_size)
+    x0, y0, x1, y1 = sheet.bounds
+    diameter = max(x1 - x0, y1 - y0)
+    _too_many(sheet.area / (SQRT3_2 * size ** 2), max_vertices, size, diameter)
+
+    rings, lines = gather_segments(sheet, constraints, lit, 1e-9 * diameter)
+    line_length = float(np.linalg.norm(lines[:, 1] - lines[:, 0], axis=1).sum())
+    ring_length = float(np.linalg.norm(rings[:, 1] - rings[:, 0], axis=1).sum())
+    _too_many((line_length + ring_length) / min(size, interface_size), max_vertices, size, diameter)
+    size_of = SizeFunction(size=size, grading=float(grading), points=points_in,
+                           point_size=min(refine_size, size), point_radius=refine_radius,
+                           lines=lines, line_size=min(interface_size, size))
+    _too_many(estimate_vertices(sheet, size_of, line_length + ring_length), max_vertices,
+              size, diameter)
+
+    vertices, edges = node_segments(np.concatenate([rings, lines]), 1e-8 * diameter)
+    fixed, subsegments = resample_edges(vertices, edges, size_of, size_of.minimum)
+    is_input = np.arange(len(fixed)) < len(vertices)
+    free = interior_points(sheet, size_of, fixed, seed)
+    fixed, subsegments, is_input, free, _ = conform(fixed, subsegments, is_input, free, sheet)
+    free = smooth(fixed, subsegments, free, sheet, size_of, int(smooth_iterations))
+    fixed, subsegments, is_input, free, faces = conform(fixed, subsegments, is_input, free, sheet)
+    return _finish(np.concatenate([fixed, free]), faces, lit)
+
+
+def _finish(points: np.ndarray, faces: np.ndarray, lit) -> Mesh:
+    """Drop unused vertices, orient faces counter-clockwise, label lit faces."""
+    if len(faces) == 0:
+        raise GeometryError("the mesher produced no faces (sheet thinner than the mesh size?)")
+    used = np.unique(faces)
+    remap = np.full(len(points), -1, np.int64)
+    remap[used] = np.arange(len(used))
+    points, faces = points[used], remap[faces]
+    p = points[faces]
+    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    clockwise = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0
+    faces[clockwise] = faces[clockwise][:, [0, 2, 1]]
+    region = np.zeros(len(faces), np.int64)
+    if lit is not None:
+        centroids = points[faces].mean(axis=1)
+        region = shapely.contains_xy(as_multipolygon(lit), centroids[:, 0],
+                                     centroids[:, 1]).astype(np.int64)
+    min_angle = float(triangle_angles_deg(points, faces).min())
+    return Mesh(points=points, faces=faces, region=region, min_angle_deg=min_angle)
+
+
+def mesh_layout(layout: Layout, *, size: float, refine_tips: bool = True,
+                tip_size: float | None = None, tip_radius: float | None = None,
+                interface_size: float | None = None, grading: float = 0.3,
+                smooth_iterations: int = 20, seed: int = 0,
+                max_vertices: int = MAX_VERTICES) -> Mesh:
+    """Mesh an on/off layout: edges along every lit/dark interface, lit faces labelled 1.
+
+    Parameters
+    ----------
+    layout : Layout
+        The design; its ``interfaces()`` become chains of mesh edges.
+    size : float
+        Far-field target edge length, mm.
+    refine_tips : bool
+        Refine around ``layout.tips`` (the pattern vertices carrying curvature).
+    tip_size : float, optional
+        Target edge length at the tips, mm (default ``size / 4``).
+    tip_radius : float, optional
+        Radius kept at ``tip_size`` around each tip, mm (default ``tip_size``).
+    interface_size : float, optional
+        Target edge length along interfaces, mm (default ``size / 2``).
+    grading, smooth_iterations, seed, max_vertices
+        As in :func:`mesh_polygon`.
+
+    Returns
+    -------
+    Mesh
+        ``region`` is 1 on lit faces, 0 on dark ones.
+    """
+    if not isinstance(layout, Layout):
+        raise GeometryError(f"layout must be a maskgen Layout; got {type(layout).__name__}")
+    size = _length("size", size)
+    tips = np.array([[t.x_mm, t.y_mm] for t in layout.tips]) if refine_tips and layout.tips \
+        else np.zeros((0, 2))
+    return mesh_polygon(
+        layout.sheet, lit=layout.lit, size=size, refine_points=tips,
+        refine_size=size / 4 if tip_size is None else tip_size, refine_radius=tip_radius,
+        interface_size=size / 2 if interface_size is None else interface_size,
+        grading=grading, smooth_iterations=smooth_iterations, seed=seed,
+        max_vertices=max_vertices)
+
+
+def disk_polygon(radius: float, *, hole: float = 0.0, size: float) -> Polygon:
+    """A disk (or annulus) as a polygon with chords of about ``size`` mm.
+
+    Each rim has ``max(8, ceil(2 pi r / size))`` vertices on the true circle, the first
+    on the +x axis; the hole is a clockwise interior ring.
+    """
+    radius = _length("radius", radius)
+    hole = _length("hole", hole, allow_zero=True)
+    size = _length("size", size)
+    if hole >= radius:
+        raise GeometryError(f"hole={hole!r} mm must be smaller than radius={radius!r} mm")
+    if 2 * math.pi * radius / size > MAX_VERTICES:
+        _too_many(2 * math.pi * radius / size, MAX_VERTICES, size, 2 * radius)
+
+    def ring(r: float) -> np.ndarray:
+        n = max(8, math.ceil(2 * math.pi * r / size))
+        a = 2 * math.pi * np.arange(n) / n
+        return np.column_stack([r * np.cos(a), r * np.sin(a)])
+
+    holes = [ring(hole)[::-1]] if hole > 0 else []
+    return Polygon(ring(radius), holes)
+
+
+def mesh_disk(radius: float, *, hole: float = 0.0, size: float,
+              center_size: float | None = None, grading: float = 0.3,
+              smooth_iterations: int = 20, seed: int = 0,
+              max_vertices: int = MAX_VERTICES) -> Mesh:
+    """Mesh a disk of ``radius`` mm centred at the origin, or an annulus (``hole`` > 0).
+
+    Parameters
+    ----------
+    radius, hole : float
+        Outer and inner radius, mm (``0 <= hole < radius``).
+    size : float
+        Target edge length, mm; the rims are polygons of chords about ``size``.
+    center_size : float, optional
+        Refine to this edge length at the centre (a cone apex), mm; disks only.
+    grading, smooth_iterations, seed, max_vertices
+        As in :func:`mesh_polygon`.
+
+    Returns
+    -------
+    Mesh
+        ``region`` is 0 everywhere.
+    """
+    sheet = disk_polygon(radius, hole=hole, size=size)
+    refine = np.zeros((1, 2)) if center_size is not None and sheet.contains(Point(0, 0)) \
+        else np.zeros((0, 2))
+    return mesh_polygon(sheet, size=size, refine_points=refine,
+                        refine_size=center_size, grading=grading,
+                        smooth_iterations=smooth_iterations, seed=seed,
+                        max_vertices=max_vertices)

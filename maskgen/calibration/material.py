@@ -233,7 +233,7 @@ def fit_material(data: MaterialData, *, model: MaterialModel | str = MaterialMod
                  intensity_tol_mw_cm2: float | None = None, monotone_sigma: float = 3.0,
                  wavelength_nm: float | None = None, temperature_c: float | None = None,
                  exposure_s: float | None = None, date: str | None = None,
-                 sample: str | None = None) -> MaterialCalibration:
+                 sample: str | None = None, anchor_unlit: bool = True) -> MaterialCalibration:
     """Fit the material curve intensity -> lambda_par to lab data.
 
     Parameters
@@ -251,6 +251,11 @@ def fit_material(data: MaterialData, *, model: MaterialModel | str = MaterialMod
     wavelength_nm, temperature_c, exposure_s, date, sample
         Measurement conditions (nm, °C, s, ISO date, text).  ``exposure_s`` and
         ``sample`` default to the data's own columns.
+    anchor_unlit : bool
+        When the data include intensity 0, pin the PCHIP curve to lambda_par = 1 there:
+        lambda_par is measured against the unlit sheet, so 1 is exact at zero stimulus
+        and the scatter of the unlit replicates is measurement noise (without the pin a
+        design needing lambda_par = 1, e.g. an unactuated rim, would be refused).
 
     Returns
     -------
@@ -293,6 +298,9 @@ def fit_material(data: MaterialData, *, model: MaterialModel | str = MaterialMod
     fit.check_monotone(x, mean, sem, increasing=False, n_sigma=monotone_sigma,
                        quantity=f"{data.source}: lambda_par", x_label="intensity_mw_cm2")
     knots = fit.isotonic(mean, fit.isotonic_weights(sem, mean), increasing=False)
+    if anchor_unlit and x[0] <= tol:
+        knots = np.minimum(knots, 1.0)
+        knots[0] = 1.0
     # Points within the replicate tolerance of an end bin may sit just outside it.
     at_points = fit.pchip(x, knots)(np.clip(intensity, x[0], x[-1]))
     curve = PchipCurve(x, knots, fit.FitQuality.from_fit(lam, at_points, x.size))

@@ -53,9 +53,6 @@ def _stations(curve: np.ndarray, tooth: float, corner_deg: float, closed: bool) 
     heading = np.arctan2(seg[:, 1], seg[:, 0])
     turn = np.abs((np.diff(heading) + np.pi) % (2 * np.pi) - np.pi)
     corner = np.concatenate([[True], turn > math.radians(corner_deg), [True]])
-    if closed:
-        wrap = abs((heading[0] - heading[-1] + np.pi) % (2 * np.pi) - np.pi)
-        corner[0] = corner[-1] = True if wrap > math.radians(corner_deg) else True
     s = np.concatenate([[0.0], np.cumsum(seglen)])
     knots = s[corner]
     out = []
@@ -72,31 +69,58 @@ def _stations(curve: np.ndarray, tooth: float, corner_deg: float, closed: bool) 
 
 
 def _zigzag(stations: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Zig-zag through stations; returns (points, signed apex height per tooth)."""
+    """Zig-zag through stations; returns (points, signed apex height per tooth).
+
+    A tooth whose smaller leg is under ``1e-4`` of its chord (the curve already runs
+    along a compatible direction, or a re-snapped zig-zag carries rounding noise) is
+    not built: the walk goes straight along the dominant direction to the point
+    nearest the station, so no microscopic tooth can make the interface cross itself.
+    """
+    dir_ang = np.mod(np.arctan2(dirs[:, 1], dirs[:, 0]), 2 * np.pi)  # ccw, dir_ang[0] = theta
+    span = np.mod(np.roll(dir_ang, -1) - dir_ang, 2 * np.pi)
+    pts = [stations[0]]
+    heights = np.zeros(len(stations) - 1)
+    p = stations[0]
+    last = len(stations) - 2
+    for k in range(len(stations) - 1):
+        t = stations[k + 1]
+        chord = t - p
+        chord_len = math.hypot(chord[0], chord[1])
+        if chord_len == 0:
+            continue
+        ang = math.atan2(chord[1], chord[0]) % (2 * math.pi)
+        i = int(np.argmax(np.mod(ang - dir_ang, 2 * np.pi) < span))
+        d1, d2 = dirs[i], dirs[(i + 1) % 4]
+        det = d1[0] * d2[1] - d1[1] * d2[0]
+        a = (chord[0] * d2[1] - chord[1] * d2[0]) / det
+        b = (d1[0] * chord[1] - d1[1] * chord[0]) / det
+        mid = p + a * d1
+        heights[k] = (chord[0] * (mid[1] - p[1]) - chord[1] * (mid[0] - p[0])) / chord_len
+        tiny = 1e-4 * chord_len  # 0.1 um on a 1 mm tooth: far below any mask resolution
+        if min(a, b) >= tiny or k == last:
+            if a > 1e-12 * chord_len and b > 1e-12 * chord_len:
+                pts.append(mid)
+            pts.append(t)
+            p = t
+        else:
+            d = d1 if a >= b else d2
+            p = p + float(chord @ d) * d
+            pts.append(p)
+    return np.vstack(pts), heights
+
+
+def _leg_balance(stations: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+    """min(a, b) / |chord| of each chord's decomposition on its bracketing directions."""
     chord = np.diff(stations, axis=0)
     ang = np.mod(np.arctan2(chord[:, 1], chord[:, 0]), 2 * np.pi)
-    dir_ang = np.mod(np.arctan2(dirs[:, 1], dirs[:, 0]), 2 * np.pi)  # ccw, dir_ang[0] = theta
-    # sector i spans dir_ang[i] .. dir_ang[i+1] (cyclic)
-    rel = np.mod(ang[:, None] - dir_ang[None, :], 2 * np.pi)
+    dir_ang = np.mod(np.arctan2(dirs[:, 1], dirs[:, 0]), 2 * np.pi)
     span = np.mod(np.roll(dir_ang, -1) - dir_ang, 2 * np.pi)
-    inside = rel < span[None, :]
-    sector = np.argmax(inside, axis=1)
-    d1 = dirs[sector]
-    d2 = dirs[(sector + 1) % 4]
+    sector = np.argmax(np.mod(ang[:, None] - dir_ang[None, :], 2 * np.pi) < span[None, :], axis=1)
+    d1, d2 = dirs[sector], dirs[(sector + 1) % 4]
     det = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
     a = (chord[:, 0] * d2[:, 1] - chord[:, 1] * d2[:, 0]) / det
     b = (d1[:, 0] * chord[:, 1] - d1[:, 1] * chord[:, 0]) / det
-    chord_len = np.hypot(chord[:, 0], chord[:, 1])
-    mids = stations[:-1] + a[:, None] * d1
-    height = (chord[:, 0] * (mids[:, 1] - stations[:-1, 1])
-              - chord[:, 1] * (mids[:, 0] - stations[:-1, 0])) / np.where(chord_len > 0, chord_len, 1)
-    pts = [stations[:1]]
-    tiny = 1e-9 * np.maximum(chord_len, 1e-300)
-    for k in range(len(chord)):
-        if a[k] > tiny[k] and b[k] > tiny[k]:
-            pts.append(mids[k:k + 1])
-        pts.append(stations[k + 1:k + 2])
-    return np.vstack(pts), height
+    return np.minimum(a, b) / np.maximum(np.hypot(chord[:, 0], chord[:, 1]), 1e-300)
 
 
 def _merge_collinear(pts: np.ndarray) -> np.ndarray:
@@ -155,6 +179,13 @@ def snap_polyline(points: Sequence[Sequence[float]], *, lam_par: float, nu: floa
     stations = _stations(curve, tooth, corner_deg, closed)
     if len(stations) < 2:
         raise GeometryError("the interface curve is too short to snap")
+    if closed and len(stations) > 3:
+        # close the ring on its most balanced tooth, which absorbs the drift of any
+        # tooth skipped on the way round (see _zigzag)
+        k = int(np.argmax(_leg_balance(stations, dirs)))
+        ring = stations[:-1]
+        start = (k + 1) % len(ring)
+        stations = np.vstack([ring[start:], ring[:start], ring[start:start + 1]])
     target = LineString(curve)
     best = None
     for shift in (False, True):

@@ -194,6 +194,64 @@ def smooth(fixed: np.ndarray, subsegments: np.ndarray, free: np.ndarray,
     return free
 
 
+def improve(fixed: np.ndarray, subsegments: np.ndarray, free: np.ndarray,
+            domain: Polygon, size_of, rounds: int = 3, threshold_deg: float = 28.0,
+            smooth_iterations: int = 4) -> np.ndarray:
+    """Repair skinny faces: insert circumcentres, drop free vertices that crowd.
+
+    A face with an angle below ``threshold_deg`` gets a vertex at its circumcentre
+    (Chew/Ruppert style), unless that point leaves the domain, encroaches a
+    constraint subsegment, or lies within ``0.5 h`` of a vertex; when its shortest
+    edge joins two free vertices closer than ``0.5 h``, one of them is dropped
+    instead.  Each round ends with a few ODT smoothing iterations.
+
+    Returns the new ``free (N', 2) float64``.
+    """
+    a, b = fixed[subsegments[:, 0]], fixed[subsegments[:, 1]]
+    mid_tree = cKDTree((a + b) / 2)
+    radius = np.linalg.norm(b - a, axis=1) / 2 * (1 + 1e-6)
+    k = min(6, len(subsegments))
+    n_fixed = len(fixed)
+    for _ in range(rounds):
+        points = np.concatenate([fixed, free])
+        faces = delaunay_faces(points, domain)
+        angles = triangle_angles_deg(points, faces)
+        bad = np.flatnonzero(angles.min(axis=1) < threshold_deg)
+        if len(bad) == 0:
+            break
+        p = points[faces[bad]]
+        # needles: the shortest edge (opposite the smallest angle) joins two free vertices
+        corner = np.argmin(angles[bad], axis=1)
+        i = faces[bad, (corner + 1) % 3]
+        j = faces[bad, (corner + 2) % 3]
+        short = np.linalg.norm(points[i] - points[j], axis=1)
+        h_edge = size_of(0.5 * (points[i] + points[j]))
+        needle = (i >= n_fixed) & (j >= n_fixed) & (short < 0.5 * h_edge)
+        drop = np.unique(np.maximum(i, j)[needle]) - n_fixed
+        centre = _circumcentres(p[~needle])
+        h = size_of(centre)
+        ok = shapely.contains_xy(domain, centre[:, 0], centre[:, 1])
+        if len(centre):
+            d, idx = mid_tree.query(centre, k=k)
+            d, idx = d.reshape(len(centre), -1), idx.reshape(len(centre), -1)
+            ok &= ~np.any(d < radius[idx], axis=1)
+            d, _ = cKDTree(points).query(centre)
+            ok &= d >= 0.5 * h
+        centre, h = centre[ok], h[ok]
+        if len(centre) > 1:  # candidates crowding each other: keep the first of a pair
+            pairs = cKDTree(centre).query_pairs(0.5 * float(h.max()), output_type="ndarray")
+            close = np.linalg.norm(centre[pairs[:, 0]] - centre[pairs[:, 1]], axis=1) \
+                < 0.5 * np.minimum(h[pairs[:, 0]], h[pairs[:, 1]])
+            keep = np.ones(len(centre), bool)
+            keep[pairs[close, 1]] = False
+            centre = centre[keep]
+        if len(drop) == 0 and len(centre) == 0:
+            break
+        free = np.concatenate([np.delete(free, drop, axis=0), centre])
+        free = smooth(fixed, subsegments, free, domain, size_of, smooth_iterations)
+    return free
+
+
 def _circumcentres(p: np.ndarray) -> np.ndarray:
     """Circumcentres ``(F, 2)`` of triangles ``p (F, 3, 2)``."""
     a = p[:, 1] - p[:, 0]

@@ -220,3 +220,32 @@ def resample_edges(vertices: np.ndarray, edges: np.ndarray, size_of,
         subsegments.append(np.stack([chain[:-1], chain[1:]], axis=1))
     points = np.concatenate([vertices, *new_points]) if new_points else vertices.copy()
     return points, np.concatenate(subsegments)
+
+
+def feature_sizes(vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Local feature size at each PSLG vertex, ``(V,) float64`` mm.
+
+    The distance from the vertex to the nearest PSLG geometry it does not touch:
+    the other end of its shortest edge, the nearest other vertex, or the nearest
+    non-incident edge.  Meshing a short edge or a narrow gap needs elements this small.
+    """
+    n = len(vertices)
+    lfs = np.full(n, np.inf)
+    length = np.linalg.norm(vertices[edges[:, 1]] - vertices[edges[:, 0]], axis=1)
+    np.minimum.at(lfs, edges[:, 0], length)
+    np.minimum.at(lfs, edges[:, 1], length)
+    if n >= 2:
+        d, _ = cKDTree(vertices).query(vertices, k=2)
+        lfs = np.minimum(lfs, d[:, 1])
+    lines = shapely.linestrings(vertices[edges])
+    v_idx, e_idx = shapely.STRtree(lines).query(shapely.points(vertices), predicate="dwithin",
+                                                distance=float(np.nanmax(lfs[np.isfinite(lfs)],
+                                                                         initial=0.0)))
+    apart = (edges[e_idx, 0] != v_idx) & (edges[e_idx, 1] != v_idx)
+    v_idx, e_idx = v_idx[apart], e_idx[apart]
+    a, b = vertices[edges[e_idx, 0]], vertices[edges[e_idx, 1]]
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", vertices[v_idx] - a, ab) / np.einsum("ij,ij->i", ab, ab), 0, 1)
+    d = np.linalg.norm(vertices[v_idx] - (a + t[:, None] * ab), axis=1)
+    np.minimum.at(lfs, v_idx, d)
+    return lfs

@@ -33,9 +33,9 @@ class SizeFunction:
     grading : float
         Growth rate of h with distance from a feature (dimensionless, > 0).
     points : (K, 2) float64
-        Refinement points (tips), mm.
-    point_size, point_radius : float
-        h at the points, mm, kept constant out to ``point_radius`` mm.
+        Refinement points (tips, small features), mm.
+    point_size, point_radius : (K,) float64
+        h at each point, mm, kept constant out to ``point_radius`` mm.
     lines : (M, 2, 2) float64
         Refinement segments (interfaces), mm.
     line_size : float
@@ -45,13 +45,16 @@ class SizeFunction:
     size: float
     grading: float
     points: np.ndarray
-    point_size: float
-    point_radius: float
+    point_size: np.ndarray
+    point_radius: np.ndarray
     lines: np.ndarray
     line_size: float
 
     def __post_init__(self) -> None:
         pts = np.asarray(self.points, float).reshape(-1, 2)
+        shape = (len(pts),)
+        object.__setattr__(self, "point_size", np.broadcast_to(self.point_size, shape).astype(float))
+        object.__setattr__(self, "point_radius", np.broadcast_to(self.point_radius, shape).astype(float))
         object.__setattr__(self, "_point_tree", cKDTree(pts) if len(pts) else None)
         lines = np.asarray(self.lines, float).reshape(-1, 2, 2)
         tree = None
@@ -71,7 +74,7 @@ class SizeFunction:
         """Smallest h anywhere, mm."""
         h = self.size
         if self._point_tree is not None:
-            h = min(h, self.point_size)
+            h = min(h, float(self.point_size.min()))
         if self._line_tree is not None:
             h = min(h, self.line_size)
         return h
@@ -81,8 +84,12 @@ class SizeFunction:
         xy = np.asarray(xy, float).reshape(-1, 2)
         h = np.full(len(xy), self.size)
         if self._point_tree is not None:
-            d, _ = self._point_tree.query(xy)
-            h = np.minimum(h, self.point_size + self.grading * np.maximum(d - self.point_radius, 0))
+            # the few nearest points decide: sizes differ, so the nearest alone may not
+            k = min(8, len(self.point_size))
+            d, i = self._point_tree.query(xy, k=k)
+            d, i = d.reshape(len(xy), k), i.reshape(len(xy), k)
+            grown = self.point_size[i] + self.grading * np.maximum(d - self.point_radius[i], 0)
+            h = np.minimum(h, grown.min(axis=1))
         if self._line_tree is not None:
             d, _ = self._line_tree.query(xy)
             h = np.minimum(h, self.line_size + self.grading * d)

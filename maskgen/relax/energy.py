@@ -42,7 +42,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from maskgen.errors import GeometryError
-from maskgen.relax import _hinge
+from maskgen.relax import _bending, _hinge
+from maskgen.relax._bending import BendingModel
 from maskgen.relax.types import Mesh, MetricField
 
 #: Shear modulus units: incompressible plane stress, nu = 1/2.
@@ -118,7 +119,8 @@ class ShellEnergy:
     """
 
     def __init__(self, mesh: Mesh, metric: MetricField, *, alpha: float = ALPHA_INCOMPRESSIBLE,
-                 beta: float = BETA_INCOMPRESSIBLE) -> None:
+                 beta: float = BETA_INCOMPRESSIBLE,
+                 bending: BendingModel = BendingModel.QUADRATIC) -> None:
         if len(metric.abar) != mesh.n_faces:
             raise GeometryError(f"metric has {len(metric.abar)} faces, mesh has {mesh.n_faces}")
         if not (np.isfinite(alpha) and np.isfinite(beta) and beta > 0 and alpha + beta > 0):
@@ -139,35 +141,13 @@ class ShellEnergy:
         self.target_areas = 0.5 * np.sqrt(det)                                  # (F,) mm^2
         t = metric.thickness
         self._stretch_k = self.target_areas * t / 8.0
-        self._bend_k = self._bending_quadratic_form(abar_e, t)
+        self.bending = BendingModel(bending)
+        self._bend_k = _bending.quadratic_form(mesh.points, mesh.faces, metric.abar,
+                                               self.topology, self.target_areas, t,
+                                               self.alpha, self.beta, self.bending)
         self._build_pattern()
 
     # ------------------------------------------------------------------ set-up
-    def _bending_quadratic_form(self, abar_e: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """``K (F, 3, 3)``: ``W_bend = 1/2 theta^T K theta`` per face, mu * mm^3 / rad^2."""
-        topo = self.topology
-        length2 = np.stack([abar_e[:, 0, 0] + abar_e[:, 1, 1] - 2 * abar_e[:, 0, 1],
-                            abar_e[:, 1, 1], abar_e[:, 0, 0]], axis=1)  # edge opposite i
-        height = 2 * self.target_areas[:, None] / np.sqrt(length2)          # (F, 3) mm
-        # Share of each hinge's rotation on each side: the face normals sit at the
-        # centroids, a third of each face's height away from the edge.
-        fa, fb = topo.hinge_faces.T
-        ia, ib = topo.hinge_local.T
-        h_a, h_b = height[fa, ia], height[fb, ib]
-        weight = np.zeros_like(height)
-        weight[fa, ia] = 0.5 #h_a / (h_a + h_b)
-        weight[fb, ib] = 0.5 #h_b / (h_a + h_b)
-        c = height * weight                                                  # (F, 3) mm
-        basis = np.zeros((3, 2, 2))
-        basis[0] = 2.0
-        basis[1, 0, 0] = basis[2, 1, 1] = 2.0
-        d = np.einsum("fab,ibc,fi->fiac", self._g, basis, c)                # abar^-1 C_i
-        tr = np.einsum("fiaa->fi", d)
-        trdd = np.einsum("fiab,fjba->fij", d, d)
-        scale = 2.0 * self.target_areas * t ** 3 / 24.0
-        return scale[:, None, None] * (self.alpha * tr[:, :, None] * tr[:, None, :]
-                                       + 2 * self.beta * trdd)
-
     def _build_pattern(self) -> None:
         """CSR pattern of the Hessian and the map from block entries to its data."""
         n = 3 * self.mesh.n_vertices

@@ -28,8 +28,9 @@ from shapely.geometry import MultiPolygon, Point, Polygon
 
 from maskgen.errors import GeometryError
 from maskgen.layout import Layout, as_multipolygon
-from maskgen.relax._mesh_conform import conform, smooth, triangle_angles_deg
-from maskgen.relax._mesh_pslg import gather_segments, node_segments, resample_edges
+from maskgen.relax._mesh_conform import conform, improve, smooth, triangle_angles_deg
+from maskgen.relax._mesh_pslg import (feature_sizes, gather_segments, node_segments,
+                                      resample_edges)
 from maskgen.relax._mesh_sizing import SQRT3_2, SizeFunction, estimate_vertices, interior_points
 from maskgen.relax.types import Mesh
 
@@ -146,18 +147,26 @@ def mesh_polygon(sheet: Polygon, *, constraints: Sequence = (),
     line_length = float(np.linalg.norm(lines[:, 1] - lines[:, 0], axis=1).sum())
     ring_length = float(np.linalg.norm(rings[:, 1] - rings[:, 0], axis=1).sum())
     _too_many((line_length + ring_length) / min(size, interface_size), max_vertices, size, diameter)
-    size_of = SizeFunction(size=size, grading=float(grading), points=points_in,
-                           point_size=min(refine_size, size), point_radius=refine_radius,
-                           lines=lines, line_size=min(interface_size, size))
+    vertices, edges = node_segments(np.concatenate([rings, lines]), 1e-8 * diameter)
+    # short edges and narrow gaps of the input need elements of their own size
+    lfs = feature_sizes(vertices, edges)
+    small = lfs < min(size, interface_size)
+    size_of = SizeFunction(
+        size=size, grading=float(grading),
+        points=np.concatenate([points_in, vertices[small]]),
+        point_size=np.concatenate([np.full(len(points_in), min(refine_size, size)), lfs[small]]),
+        point_radius=np.concatenate([np.full(len(points_in), refine_radius),
+                                     np.zeros(small.sum())]),
+        lines=lines, line_size=min(interface_size, size))
     _too_many(estimate_vertices(sheet, size_of, line_length + ring_length), max_vertices,
               size, diameter)
-
-    vertices, edges = node_segments(np.concatenate([rings, lines]), 1e-8 * diameter)
     fixed, subsegments = resample_edges(vertices, edges, size_of, size_of.minimum)
     is_input = np.arange(len(fixed)) < len(vertices)
     free = interior_points(sheet, size_of, fixed, seed)
     fixed, subsegments, is_input, free, _ = conform(fixed, subsegments, is_input, free, sheet)
     free = smooth(fixed, subsegments, free, sheet, size_of, int(smooth_iterations))
+    if smooth_iterations > 0:
+        free = improve(fixed, subsegments, free, sheet, size_of)
     fixed, subsegments, is_input, free, faces = conform(fixed, subsegments, is_input, free, sheet)
     return _finish(np.concatenate([fixed, free]), faces, lit)
 

@@ -125,7 +125,7 @@ def test_too_few_intensities_are_refused():
 def test_out_of_domain_requests_are_refused_naming_value_and_range(material):
     lam_min, lam_max = material.lambda_range
     with pytest.raises(CalibrationError, match=(
-            r"^lambda_par=0\.5 is outside the range this material delivers \[0\.7\d+, 1\.00\d+\] "
+            r"^lambda_par=0\.5 is outside the range this material delivers \[0\.7\d+, 1\] "
             r"over its calibrated domain \[0, 120\] mW/cm2$")):
         material.intensity(0.5)
     with pytest.raises(CalibrationError, match=r"\(2 of 3 values outside\)"):
@@ -183,3 +183,9 @@ def test_one_agreeing_replicate_pair_does_not_set_the_noise():
     m = fit_material(MaterialData(intensity, lam))
     assert m.bins.noise_source == "parametric fit residuals"
     assert m.bins.noise_std > 0.5 * NOISE
+
+
+def test_unlit_point_pinned_to_one(material):
+    """lambda_par is measured against the unlit sheet: exactly 1 at zero intensity."""
+    assert material.lambda_range[1] == 1.0
+    assert material.intensity(1.0) == 0.0

@@ -92,3 +92,14 @@ def test_snap_property(lam, nu, tooth, a, b):
     # a tooth across a chord of length s stands at most (s/2) max(gamma, 1/gamma) off it
     gamma = Material(lam, nu).gamma
     assert res.max_deviation_mm <= 0.5 * tooth * max(gamma, 1 / gamma) * 1.05 + 1e-9
+
+
+@pytest.mark.parametrize("noise", [0.0, 1e-12, 1e-9, 1e-7, 1e-5])
+def test_resnapping_a_snapped_curve_with_file_rounding_noise(noise):
+    """A zig-zag read back from a file (coordinates rounded) snaps to itself."""
+    first = snap_polyline(ellipse(), lam_par=0.8, tooth=0.7)
+    pts = first.points + np.random.default_rng(3).normal(0, noise, first.points.shape)
+    pts[-1] = pts[0]
+    again = snap(pts, lam_par=0.8, tooth=0.7)
+    assert again.predictions["max_deviation_mm"] < 10 * noise + 1e-12
+    assert check_layout(again).success

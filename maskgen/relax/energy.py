@@ -93,6 +93,47 @@ def _sym_inv(m: np.ndarray) -> np.ndarray:
     return inv
 
 
+def _clamp(blocks: np.ndarray) -> np.ndarray:
+    """Project symmetric blocks ``(B, n, n)`` to PSD by clamping eigenvalues at 0."""
+    w, v = np.linalg.eigh(blocks)
+    return np.matmul(v * np.maximum(w, 0.0)[:, None, :], v.transpose(0, 2, 1))
+
+
+def _stretch_terms(xf: np.ndarray, g: np.ndarray, k: np.ndarray, alpha: float,
+                   beta: float, order: int):
+    """Stretching energy per face, gradient (F, 3, 3), Hessian (F, 3, 3, 3, 3).
+
+    ``xf (F, 3, 3)`` deformed face vertices mm, ``g = abar_e^-1 (F, 2, 2)`` in the
+    reference edge basis, ``k = A t / 8 (F,)``.  With ``F = [x1 - x0, x2 - x0]``,
+    ``a = F^T F`` and ``M = g a - I``: ``dW/dF = F S``, ``S = 4k (alpha tr M g +
+    2 beta (g a g - g))``.
+    """
+    fm = np.einsum("fik,ia->fka", xf, _D)                                   # (F, 3, 2)
+    a = np.matmul(fm.transpose(0, 2, 1), fm)
+    ga = np.matmul(g, a)
+    tr_m = ga[:, 0, 0] + ga[:, 1, 1] - 2.0
+    m = ga - np.eye(2)
+    tr_m2 = np.einsum("fab,fba->f", m, m)
+    energy = k * (alpha * tr_m ** 2 + 2 * beta * tr_m2)
+    if order == 0:
+        return energy, None, None
+    c = 4 * k                                                                # = A t / 2
+    stress = c[:, None, None] * (alpha * tr_m[:, None, None] * g + 2 * beta * (np.matmul(ga, g) - g))
+    grad = np.einsum("fka,ia->fik", np.matmul(fm, stress), _D)
+    if order == 1:
+        return energy, grad, None
+    fg = np.matmul(fm, g)                                                    # (F, 3, 2)
+    fgf = np.matmul(fg, fm.transpose(0, 2, 1))                               # (F, 3, 3)
+    # d2W/dF_ka dF_lb, arranged (F, k, l, a, b)
+    hf = (stress[:, None, None] * np.eye(3)[None, :, :, None, None]
+          + c[:, None, None, None, None] * (
+              2 * alpha * fg[:, :, None, :, None] * fg[:, None, :, None, :]
+              + 2 * beta * (fg[:, None, :, :, None] * fg[:, :, None, None, :]
+                            + g[:, None, None] * fgf[:, :, :, None, None])))
+    hv = np.matmul(np.matmul(_D, hf), _D.T)                                  # (F, k, l, i, j)
+    return energy, grad, hv.transpose(0, 3, 1, 4, 2)
+
+
 class ShellEnergy:
     """Stretch + bend energy of a deformed sheet, ``x (N, 3) float64`` mm.
 
@@ -149,17 +190,27 @@ class ShellEnergy:
 
     # ------------------------------------------------------------------ set-up
     def _build_pattern(self) -> None:
-        """CSR pattern of the Hessian and the map from block entries to its data."""
+        """CSR pattern of the Hessian and maps from element-block entries to its data.
+
+        The six-vertex face stencils cover every coupling (a hinge's four vertices lie
+        in the stencil of either of its faces), so their pattern is the union.
+        """
         n = 3 * self.mesh.n_vertices
-        dof = (3 * self.topology.stencil[:, :, None] + np.arange(3)).reshape(-1, 18)
-        rows = np.broadcast_to(dof[:, :, None], (len(dof), 18, 18)).ravel()
-        cols = np.broadcast_to(dof[:, None, :], (len(dof), 18, 18)).ravel()
-        keys, self._entry = np.unique(rows * n + cols, return_inverse=True)
-        self._entry = self._entry.ravel()
+        topo = self.topology
+
+        def block_keys(vertices: np.ndarray) -> np.ndarray:
+            dof = (3 * vertices[:, :, None] + np.arange(3)).reshape(len(vertices), -1)
+            return (dof[:, :, None] * n + dof[:, None, :]).ravel()
+
+        face_keys = block_keys(topo.stencil)
+        keys = np.unique(face_keys)
         self._indices = (keys % n).astype(np.int32)
         self._indptr = np.zeros(n + 1, np.int64)
         np.cumsum(np.bincount(keys // n, minlength=n), out=self._indptr[1:])
         self._nnz = len(keys)
+        self._map_face = np.searchsorted(keys, face_keys)
+        self._map_stretch = np.searchsorted(keys, block_keys(self.mesh.faces))
+        self._map_hinge = np.searchsorted(keys, block_keys(topo.hinges))
 
     # --------------------------------------------------------------- properties
     @property
@@ -184,47 +235,6 @@ class ShellEnergy:
             raise GeometryError(f"x must be ({self.mesh.n_vertices}, 3); got {x.shape}")
         return x
 
-    def _stretch(self, xf: np.ndarray, order: int):
-        """Stretch energy per face and, for ``order`` >= 1, 2, its derivatives."""
-        fm = np.einsum("fik,ia->fka", xf, _D)                              # (F, 3, 2)
-        a = np.einsum("fka,fkb->fab", fm, fm)
-        g = self._g
-        ga = g @ a
-        tr_m = ga[:, 0, 0] + ga[:, 1, 1] - 2.0
-        m = ga - np.eye(2)
-        tr_m2 = np.einsum("fab,fba->f", m, m)
-        k = self._stretch_k
-        energy = k * (self.alpha * tr_m ** 2 + 2 * self.beta * tr_m2)
-        if order == 0:
-            return energy, None, None
-        stress = 4 * k[:, None, None] * (self.alpha * tr_m[:, None, None] * g
-                                         + 2 * self.beta * (ga @ g - g))   # dW/da * 2
-        dw_df = fm @ stress                                                  # (F, 3, 2)
-        grad = np.einsum("fka,ia->fik", dw_df, _D)                           # (F, 3, 3)
-        if order == 1:
-            return energy, grad, None
-        fg = fm @ g
-        fgf = fg @ fm.transpose(0, 2, 1)
-        c = 4 * k                                                            # = A t / 2
-        hf = (np.einsum("fab,kl->fkalb", stress, np.eye(3))
-              + c[:, None, None, None, None] * (
-                  2 * self.alpha * np.einsum("fka,flb->fkalb", fg, fg)
-                  + 2 * self.beta * (np.einsum("fla,fkb->fkalb", fg, fg)
-                                     + np.einsum("fab,fkl->fkalb", g, fgf))))
-        hess = np.einsum("ia,fkalb,jb->fikjl", _D, hf, _D)                   # (F, 3,3,3,3)
-        return energy, grad, hess
-
-    def _angles(self, x: np.ndarray, order: int):
-        topo = self.topology
-        xh = x[topo.hinges]
-        if order == 0:
-            return _hinge.dihedral_angle(xh), None, None
-        return _hinge.dihedral_derivatives(xh, hessian=order >= 2)
-
-    def _face_angles(self, theta: np.ndarray) -> np.ndarray:
-        fh = self.topology.face_hinge
-        return np.where(fh >= 0, theta[np.maximum(fh, 0)] if len(theta) else 0.0, 0.0)
-
     def _degenerate(self, x: np.ndarray) -> bool:
         """True if a deformed face has (numerically) zero area: angles are undefined."""
         if self.topology.n_hinges == 0:
@@ -235,63 +245,70 @@ class ShellEnergy:
         return bool(np.any(np.sqrt(_hinge._dot(n, n)) <= 1e-12 * ref * ref))
 
     def _evaluate(self, x: np.ndarray, order: int, projection=HessianProjection.NONE):
+        """Energies per face and, by ``order``, the gradient (N, 3) and CSR Hessian."""
         x = self._check(x)
         if not np.all(np.isfinite(x)):
-            return np.nan, None, None, None
+            return np.nan, None, None
         if self._degenerate(x):
-            return np.inf, None, None, None
+            return np.inf, None, None
         topo = self.topology
-        xf = x[self.mesh.faces]
-        e_s, g_s, h_s = self._stretch(xf, order)
-        theta, g_theta, h_theta = self._angles(x, order)
-        psi = self._face_angles(theta)
-        kpsi = np.einsum("fij,fj->fi", self._bend_k, psi)                  # dW_bend/dtheta
+        faces = self.mesh.faces
+        nv = self.mesh.n_vertices
+        e_s, g_s, h_s = _stretch_terms(x[faces], self._g, self._stretch_k,
+                                       self.alpha, self.beta, order)
+        xh = x[topo.hinges]
+        if order == 0:
+            theta, g_theta, h_theta = _hinge.dihedral_angle(xh), None, None
+        else:
+            theta, g_theta, h_theta = _hinge.dihedral_derivatives(xh, hessian=order >= 2)
+        inner = topo.face_hinge >= 0
+        psi = np.zeros(inner.shape)
+        psi[inner] = theta[topo.face_hinge[inner]]
+        kpsi = np.einsum("fij,fj->fi", self._bend_k, psi)                  # dW_bend/dtheta_i
         e_b = 0.5 * np.einsum("fi,fi->f", psi, kpsi)
         if order == 0:
-            return (e_s, e_b), None, None, None
-        nv = self.mesh.n_vertices
+            return (e_s, e_b), None, None
+        # dW/dtheta per hinge: both faces of a hinge see its angle.
+        tau = np.bincount(topo.face_hinge[inner], kpsi[inner], topo.n_hinges)
         grad = np.zeros((nv, 3))
         for c in range(3):
-            grad[:, c] = np.bincount(self.mesh.faces.ravel(), g_s[:, :, c].ravel(), nv)
-        if topo.n_hinges:
-            inner = topo.face_hinge >= 0
-            tau = np.bincount(topo.face_hinge[inner], kpsi[inner], topo.n_hinges)
-            for c in range(3):
+            grad[:, c] = np.bincount(faces.ravel(), g_s[:, :, c].ravel(), nv)
+            if topo.n_hinges:
                 grad[:, c] += np.bincount(topo.hinges.ravel(),
                                           (tau[:, None] * g_theta[:, :, c]).ravel(), nv)
         if order == 1:
-            return (e_s, e_b), grad, None, None
-        blocks = self._face_blocks(h_s, g_theta, h_theta, kpsi)
-        if projection is HessianProjection.CLAMP:
-            w, v = np.linalg.eigh(blocks)
-            blocks = np.einsum("fij,fj,fkj->fik", v, np.maximum(w, 0.0), v)
-        data = np.bincount(self._entry, blocks.ravel(), self._nnz)
-        n = 3 * nv
-        hess = sp.csr_matrix((data, self._indices, self._indptr), shape=(n, n))
-        return (e_s, e_b), grad, hess, blocks
+            return (e_s, e_b), grad, None
+        return (e_s, e_b), grad, self._assemble(h_s, g_theta, h_theta, tau, projection)
 
-    def _face_blocks(self, h_s, g_theta, h_theta, kpsi) -> np.ndarray:
-        """Per-face Hessian blocks ``(F, 18, 18)`` on the six-vertex stencil."""
+    def _assemble(self, h_s, g_theta, h_theta, tau, projection) -> sp.csr_matrix:
+        """Sum the element blocks into the fixed CSR pattern (one bincount per part).
+
+        Elements: stretching per face (9 x 9); bending per face ``J^T K J`` on the
+        six-vertex stencil (18 x 18, positive semi-definite as it stands); and the
+        angle-curvature term ``tau_e d2 theta_e`` per hinge (12 x 12).
+        """
         topo = self.topology
         nf = self.mesh.n_faces
-        blocks = np.zeros((nf, 6, 3, 6, 3))
-        blocks[:, :3, :, :3, :] = h_s
-        if topo.n_hinges == 0:
-            return blocks.reshape(nf, 18, 18)
-        inner = topo.face_hinge >= 0
-        hinge = np.maximum(topo.face_hinge, 0)
-        rows = np.arange(nf)
-        jac = np.zeros((nf, 3, 6, 3))                                        # d theta_i / d x_s
-        for i in range(3):
-            g_i = g_theta[hinge[:, i]] * inner[:, i, None, None]
-            h_i = h_theta[hinge[:, i]] * (kpsi[:, i] * inner[:, i])[:, None, None, None, None]
-            for k in range(4):
-                sk = topo.slot[:, i, k]
-                jac[rows, i, sk] += g_i[:, k]
-                for m in range(4):
-                    blocks[rows, sk, :, topo.slot[:, i, m], :] += h_i[:, k, :, m, :]
-        blocks += np.einsum("fiac,fij,fjbd->facbd", jac, self._bend_k, jac)
-        return blocks.reshape(nf, 18, 18)
+        h_s = h_s.reshape(nf, 9, 9)
+        h_hinge = (tau[:, None, None, None, None] * h_theta).reshape(-1, 12, 12)
+        if projection is HessianProjection.CLAMP:
+            h_s = _clamp(h_s)
+            h_hinge = _clamp(h_hinge)
+        data = np.bincount(self._map_stretch, h_s.ravel(), self._nnz)
+        if topo.n_hinges:
+            data += np.bincount(self._map_hinge, h_hinge.ravel(), self._nnz)
+            jac = np.zeros((nf, 3, 6, 3))                                    # d theta_i / d x_s
+            inner = topo.face_hinge >= 0
+            hinge = np.maximum(topo.face_hinge, 0)
+            rows = np.arange(nf)[:, None]
+            for i in range(3):
+                g_i = g_theta[hinge[:, i]] * inner[:, i, None, None]
+                jac[rows, i, topo.slot[:, i]] = g_i
+            jac = jac.reshape(nf, 3, 18)
+            gauss_newton = np.matmul(jac.transpose(0, 2, 1), np.matmul(self._bend_k, jac))
+            data += np.bincount(self._map_face, gauss_newton.ravel(), self._nnz)
+        n = 3 * self.mesh.n_vertices
+        return sp.csr_matrix((data, self._indices, self._indptr), shape=(n, n))
 
     # ------------------------------------------------------------------ public
     def energy(self, x: np.ndarray) -> float:
@@ -300,14 +317,14 @@ class ShellEnergy:
         NaN if ``x`` has non-finite entries; +inf if a deformed face is degenerate
         (zero area: its dihedral angles are undefined), so a line search refuses it.
         """
-        parts, *_ = self._evaluate(x, 0)
+        parts, _, _ = self._evaluate(x, 0)
         if np.isscalar(parts):
             return float(parts)
         return float(parts[0].sum() + parts[1].sum())
 
     def gradient(self, x: np.ndarray) -> np.ndarray:
         """Gradient ``(N, 3) float64``, mu * mm^2 (NaN-filled where undefined)."""
-        _, grad, _, _ = self._evaluate(x, 1)
+        _, grad, _ = self._evaluate(x, 1)
         return np.full((self.mesh.n_vertices, 3), np.nan) if grad is None else grad
 
     def hessian(self, x: np.ndarray,
@@ -317,7 +334,7 @@ class ShellEnergy:
         ``projection=HessianProjection.CLAMP`` makes every face block positive
         semi-definite first (the assembled matrix is then PSD).
         """
-        _, _, hess, _ = self._evaluate(x, 2, HessianProjection(projection))
+        _, _, hess = self._evaluate(x, 2, HessianProjection(projection))
         if hess is None:
             raise GeometryError("Hessian undefined: x is non-finite or has a degenerate face")
         return hess
@@ -327,14 +344,14 @@ class ShellEnergy:
 
         Energy is NaN/inf (gradient and Hessian None) where :meth:`energy` says so.
         """
-        parts, grad, hess, _ = self._evaluate(x, 2, HessianProjection(projection))
+        parts, grad, hess = self._evaluate(x, 2, HessianProjection(projection))
         if grad is None:
             return float(parts if np.isscalar(parts) else np.nan), None, None
         return float(parts[0].sum() + parts[1].sum()), grad, hess
 
     def parts(self, x: np.ndarray) -> EnergyParts:
         """Stretch and bend energies, total and per-face densities (:class:`EnergyParts`)."""
-        parts, *_ = self._evaluate(x, 0)
+        parts, _, _ = self._evaluate(x, 0)
         if np.isscalar(parts):
             nan = np.full(self.mesh.n_faces, parts)
             return EnergyParts(float(parts), float(parts), float(parts), nan, nan.copy())

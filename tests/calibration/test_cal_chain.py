@@ -96,7 +96,7 @@ def test_parts_may_be_missing_while_a_file_is_built(material, projector):
 
 
 def test_a_projector_that_cannot_reach_the_material_domain_is_refused(projector):
-    from conftest import make_material
+    from tests.calibration.conftest import make_material
     from maskgen.calibration import fit_material
 
     bright = fit_material(make_material(intensities=np.arange(110.0, 200.0, 10.0)))

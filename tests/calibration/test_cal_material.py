@@ -6,7 +6,7 @@ from maskgen.calibration import MaterialData, MaterialModel, fit_material
 from maskgen.calibration.hill import hill_lambda, hill_slope
 from maskgen.errors import CalibrationError
 
-from conftest import NOISE, TRUE_HILL, make_material
+from tests.calibration.conftest import NOISE, TRUE_HILL, make_material
 
 
 def test_hill_fit_recovers_known_parameters_within_three_sigma(material):

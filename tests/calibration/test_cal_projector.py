@@ -6,7 +6,7 @@ from maskgen.calibration import LinearResponse, ProjectorData, ProjectorModel, f
 from maskgen.calibration.gamma import gamma_intensity
 from maskgen.errors import CalibrationError
 
-from conftest import TRUE_GAMMA, make_projector
+from tests.calibration.conftest import TRUE_GAMMA, make_projector
 
 
 def test_gamma_fit_recovers_known_gamma(projector):

@@ -34,6 +34,9 @@ DEFAULT_ORDER = 20
 #: Relative tolerance per panel.
 DEFAULT_RTOL = 1e-13
 _MAX_LEVELS = 64
+#: Refinement stops (``converged = False``) beyond this many panels: an integrand
+#: whose rounding noise exceeds ``rtol`` would otherwise be bisected for ever.
+DEFAULT_MAX_PANELS = 4000
 
 
 @lru_cache(maxsize=None)
@@ -143,7 +146,7 @@ class Cumulative:
 
 def integrate(f: Integrand, a: float, b: float, *, breakpoints=(), beta: float = 0.0,
               order: int = DEFAULT_ORDER, rtol: float = DEFAULT_RTOL,
-              initial: int = 4) -> Cumulative:
+              initial: int = 4, max_panels: int = DEFAULT_MAX_PANELS) -> Cumulative:
     """Cumulative integral of ``f >= 0`` on ``[a, b]`` by adaptive composite Gauss rules.
 
     Parameters
@@ -162,6 +165,9 @@ def integrate(f: Integrand, a: float, b: float, *, breakpoints=(), beta: float =
         Relative tolerance per panel.
     initial : int
         Panels per span between breakpoints before refinement.
+    max_panels : int
+        Refinement budget beyond the initial panels; exhausted, the result is returned
+        with ``converged = False``.
     """
     spans = np.unique(np.concatenate([[a, b], np.asarray(breakpoints, float)]))
     spans = spans[(spans >= a) & (spans <= b)]
@@ -174,6 +180,7 @@ def integrate(f: Integrand, a: float, b: float, *, breakpoints=(), beta: float =
     atol = 0.0
     error = 0.0
     converged = False
+    budget = left.size + max_panels
     for _ in range(_MAX_LEVELS):
         mid = 0.5 * (left + right)
         halves = np.stack([_panels(f, left, mid, left == a, order, beta),
@@ -190,6 +197,10 @@ def integrate(f: Integrand, a: float, b: float, *, breakpoints=(), beta: float =
             converged = True
             break
         bad = ~ok
+        if sum(k[0].size for k in keep) + 2 * int(bad.sum()) > budget:
+            error += float(diff[bad].sum())
+            keep.append((left[bad], mid[bad], right[bad], halves[0][bad], halves[1][bad]))
+            break
         left = np.concatenate([left[bad], mid[bad]])
         right = np.concatenate([mid[bad], right[bad]])
         whole = np.concatenate([halves[0][bad], halves[1][bad]])

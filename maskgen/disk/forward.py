@@ -38,7 +38,10 @@ class Shape:
     non-embeddable radius on), ``dpsi_drho`` and ``embeddable`` (bool,
     ``|dpsi/drho| <= 1``).  Scalars: ``radius``, ``hole`` (mm), ``nu``, ``rho_max``,
     ``rim_radius = psi(radius)``, ``height = z(radius)`` (NaN unless embeddable
-    everywhere), ``embeddable_everywhere`` and a one-line ``message``.
+    everywhere), ``embeddable_everywhere``, a one-line ``message`` and
+    ``quadrature_converged`` (False when rounding noise in ``lambda_par`` -- e.g. from
+    finite differences -- kept a quadrature from reaching ``rtol``; the values are then
+    accurate to about that noise).
     """
 
     R_mm: np.ndarray
@@ -56,6 +59,7 @@ class Shape:
     height: float
     embeddable_everywhere: bool
     message: str
+    quadrature_converged: bool = True
 
     def require_embeddable(self) -> "Shape":
         """Return self, or raise :class:`DesignError` with the radii that do not embed."""
@@ -67,7 +71,7 @@ class Shape:
         return {"radius_mm": self.radius, "hole_mm": self.hole, "nu": self.nu,
                 "rho_max_mm": self.rho_max, "rim_radius_mm": self.rim_radius,
                 "height_mm": self.height, "embeddable": self.embeddable_everywhere,
-                "message": self.message}
+                "message": self.message, "quadrature_converged": self.quadrature_converged}
 
 
 def _difference(fn: Callable, x: np.ndarray, lo: float, hi: float) -> np.ndarray:
@@ -189,10 +193,12 @@ def forward(lam_par, radius: float | None = None, *, nu: float = NU_LCE, hole: f
     steep = np.abs(num / den) > 1 + SLOPE_TOL
     end = float(sample[np.argmax(steep)]) if steep.any() else radius
     z_grid = np.full(grid.shape, np.nan)
+    converged = stretch.converged
     if end > hole:
         height_integral = integrate(dz_dR, hole, end, breakpoints=breakpoints, order=order, rtol=rtol)
         inside = grid <= end
         z_grid[inside] = height_integral(grid[inside])
+        converged = converged and height_integral.converged
     num, den = slope(grid)[:2]
     dpsi_drho = num / den
     embeddable = np.abs(dpsi_drho) <= 1 + SLOPE_TOL
@@ -210,4 +216,4 @@ def forward(lam_par, radius: float | None = None, *, nu: float = NU_LCE, hole: f
     height = float(height_integral.values[-1]) if not steep.any() else float("nan")
     return Shape(**arrays, radius=radius, hole=hole, nu=nu, rho_max=float(stretch.values[-1]),
                  rim_radius=rim, height=height, embeddable_everywhere=not steep.any(),
-                 message=message)
+                 message=message, quadrature_converged=converged)

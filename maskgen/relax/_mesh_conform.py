@@ -179,7 +179,8 @@ def smooth(fixed: np.ndarray, subsegments: np.ndarray, free: np.ndarray,
             centre = np.where(near_fixed[:, None], centroid, centre)
             e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
             area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
-            w = area / size_of(centroid) ** 2
+            h_vertex = size_of(points)
+            w = area / h_vertex[faces].mean(axis=1) ** 2
             idx = faces.ravel()
             wsum = np.bincount(idx, np.repeat(w, 3), n)
             moved = np.column_stack([
@@ -196,7 +197,7 @@ def smooth(fixed: np.ndarray, subsegments: np.ndarray, free: np.ndarray,
 
 def improve(fixed: np.ndarray, subsegments: np.ndarray, free: np.ndarray,
             domain: Polygon, size_of, rounds: int = 3, threshold_deg: float = 28.0,
-            smooth_iterations: int = 4) -> np.ndarray:
+            smooth_iterations: int = 3) -> np.ndarray:
     """Repair skinny faces: insert circumcentres, drop free vertices that crowd.
 
     A face with an angle below ``threshold_deg`` gets a vertex at its circumcentre

@@ -84,14 +84,19 @@ class SizeFunction:
         xy = np.asarray(xy, float).reshape(-1, 2)
         h = np.full(len(xy), self.size)
         if self._point_tree is not None:
-            # the few nearest points decide: sizes differ, so the nearest alone may not
+            # the few nearest points decide (sizes differ, so the nearest alone may not);
+            # points farther than `reach` cannot lower h below size
             k = min(8, len(self.point_size))
-            d, i = self._point_tree.query(xy, k=k)
+            reach = float(np.max(self.point_radius + (self.size - self.point_size) / self.grading))
+            d, i = self._point_tree.query(xy, k=k, distance_upper_bound=reach, workers=-1)
             d, i = d.reshape(len(xy), k), i.reshape(len(xy), k)
+            found = np.isfinite(d)
+            i = np.where(found, i, 0)
             grown = self.point_size[i] + self.grading * np.maximum(d - self.point_radius[i], 0)
-            h = np.minimum(h, grown.min(axis=1))
+            h = np.minimum(h, np.where(found, grown, np.inf).min(axis=1))
         if self._line_tree is not None:
-            d, _ = self._line_tree.query(xy)
+            reach = (self.size - self.line_size) / self.grading
+            d, _ = self._line_tree.query(xy, distance_upper_bound=reach, workers=-1)
             h = np.minimum(h, self.line_size + self.grading * d)
         return h
 

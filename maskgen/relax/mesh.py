@@ -70,7 +70,7 @@ def mesh_polygon(sheet: Polygon, *, constraints: Sequence = (),
                  lit: MultiPolygon | Polygon | None = None, size: float,
                  refine_points: np.ndarray | Sequence = (), refine_size: float | None = None,
                  refine_radius: float | None = None, interface_size: float | None = None,
-                 grading: float = 0.3, smooth_iterations: int = 20, seed: int = 0,
+                 grading: float = 0.3, smooth_iterations: int = 8, seed: int = 0,
                  max_vertices: int = MAX_VERTICES) -> Mesh:
     """Conforming, graded triangulation of a polygonal sheet (holes allowed).
 
@@ -195,7 +195,7 @@ def _finish(points: np.ndarray, faces: np.ndarray, lit) -> Mesh:
 def mesh_layout(layout: Layout, *, size: float, refine_tips: bool = True,
                 tip_size: float | None = None, tip_radius: float | None = None,
                 interface_size: float | None = None, grading: float = 0.3,
-                smooth_iterations: int = 20, seed: int = 0,
+                smooth_iterations: int = 8, seed: int = 0,
                 max_vertices: int = MAX_VERTICES) -> Mesh:
     """Mesh an on/off layout: edges along every lit/dark interface, lit faces labelled 1.
 
@@ -259,7 +259,7 @@ def disk_polygon(radius: float, *, hole: float = 0.0, size: float) -> Polygon:
 
 def mesh_disk(radius: float, *, hole: float = 0.0, size: float,
               center_size: float | None = None, grading: float = 0.3,
-              smooth_iterations: int = 20, seed: int = 0,
+              smooth_iterations: int = 8, seed: int = 0,
               max_vertices: int = MAX_VERTICES) -> Mesh:
     """Mesh a disk of ``radius`` mm centred at the origin, or an annulus (``hole`` > 0).
 

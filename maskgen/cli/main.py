@@ -62,12 +62,13 @@ def cli() -> None:
 
 
 def _register() -> None:
-    from maskgen.cli import build, check, patterns
+    from maskgen.cli import build, calibrate, check, patterns
 
     for command in patterns.COMMANDS:
         cli.add_command(command)
     cli.add_command(check.check)
     cli.add_command(build.build)
+    cli.add_command(calibrate.calibrate)
 
 
 _register()

@@ -73,7 +73,7 @@ class Profile(TargetBase):
         for name, values in (("rho", rho), ("psi", psi)):
             bad = np.flatnonzero(~np.isfinite(values))
             if bad.size:
-                raise DesignError(f"{name}[{bad[0]}]={values[bad[0]]!r} must be finite")
+                raise DesignError(f"{name}[{bad[0]}]={float(values[bad[0]])!r} must be finite")
         rho = rho - rho[0]
         step = np.diff(rho)
         if (step <= 0).any():

@@ -184,8 +184,8 @@ def resample_edges(vertices: np.ndarray, edges: np.ndarray, size_of,
     ----------
     vertices : (V, 2) float64
     edges : (E, 2) int64
-    size_of : callable
-        ``(N, 2) -> (N,)`` target edge length, mm.
+    size_of : SizeFunction
+        ``(N, 2) -> (N,)`` target edge length, mm, with its ``grading``.
     h_floor : float
         Smallest value the size function takes, mm (sets the sampling step).
 
@@ -198,7 +198,13 @@ def resample_edges(vertices: np.ndarray, edges: np.ndarray, size_of,
     """
     a, b = vertices[edges[:, 0]], vertices[edges[:, 1]]
     length = np.linalg.norm(b - a, axis=1)
-    samples = np.clip(np.ceil(4 * length / h_floor).astype(np.int64), 8, 4096)
+    # h is grading-Lipschitz: 17 coarse samples bound its minimum along each edge,
+    # which sets that edge's sampling step (h / 4)
+    coarse = np.linspace(0.0, 1.0, 17)
+    h_coarse = size_of((a[:, None] + coarse[None, :, None] * (b - a)[:, None]).reshape(-1, 2))
+    h_low = h_coarse.reshape(len(edges), -1).min(axis=1) - size_of.grading * length / 32
+    h_low = np.maximum(h_low, h_floor)
+    samples = np.clip(np.ceil(4 * length / h_low).astype(np.int64), 8, 20_000)
     offsets = np.concatenate([[0], np.cumsum(samples + 1)])
     seg_of = np.repeat(np.arange(len(edges)), samples + 1)
     t = (np.arange(offsets[-1]) - offsets[seg_of]) / samples[seg_of]

@@ -119,27 +119,31 @@ def estimate_vertices(sheet: Polygon, size_of: SizeFunction, boundary_length: fl
     return float(sheet.area * density + boundary_length / size_of.size)
 
 
-def _lattice_level(bounds, spacing: float, keep_block) -> np.ndarray:
-    """Hexagonal lattice points of ``spacing`` mm in the blocks ``keep_block`` accepts.
+#: Lattice sites per block side: the unit of the search for where a band is needed.
+_BLOCK = 16
 
-    The lattice is global (anchored at the bounding box corner), so blocks never
-    duplicate points.  Blocks are 16 x 16 lattice sites.
+
+def _candidate_blocks(bounds, bx: float, by: float, parents: np.ndarray | None) -> np.ndarray:
+    """Block indices ``(B, 2) int64`` of a grid of ``bx`` x ``by`` mm blocks.
+
+    All blocks of the bounding box when ``parents`` is None, else those overlapping one
+    of the ``parents (P, 4)`` rectangles ``(x_lo, y_lo, x_hi, y_hi)`` mm.
     """
     x0, y0, x1, y1 = bounds
-    dy = spacing * SQRT3_2
-    m = 16
-    nbx = int(math.ceil((x1 - x0) / (m * spacing))) + 1
-    nby = int(math.ceil((y1 - y0) / (m * dy))) + 1
-    bi, bj = np.meshgrid(np.arange(nbx), np.arange(nby), indexing="ij")
-    bi, bj = bi.ravel(), bj.ravel()
-    centres = np.column_stack([x0 + (bi + 0.5) * m * spacing, y0 + (bj + 0.5) * m * dy])
-    half_diagonal = 0.5 * m * math.hypot(spacing, dy)
-    ok = keep_block(centres, half_diagonal)
-    bi, bj = bi[ok], bj[ok]
-    li, lj = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
-    i = (bi[:, None] * m + li.ravel()[None, :]).ravel()
-    j = (bj[:, None] * m + lj.ravel()[None, :]).ravel()
-    return np.column_stack([x0 + (i + 0.5 * (j % 2)) * spacing, y0 + j * dy])
+    if parents is None:
+        bi, bj = np.meshgrid(np.arange(int(math.ceil((x1 - x0) / bx)) + 1),
+                             np.arange(int(math.ceil((y1 - y0) / by)) + 1), indexing="ij")
+        return np.column_stack([bi.ravel(), bj.ravel()])
+    i0 = np.floor((parents[:, 0] - x0) / bx).astype(np.int64)
+    i1 = np.floor((parents[:, 2] - x0) / bx).astype(np.int64)
+    j0 = np.floor((parents[:, 1] - y0) / by).astype(np.int64)
+    j1 = np.floor((parents[:, 3] - y0) / by).astype(np.int64)
+    ni, nj = i1 - i0 + 1, j1 - j0 + 1
+    count = ni * nj
+    owner = np.repeat(np.arange(len(parents)), count)
+    local = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    blocks = np.column_stack([i0[owner] + local % ni[owner], j0[owner] + local // ni[owner]])
+    return np.unique(np.maximum(blocks, 0), axis=0)
 
 
 def interior_points(sheet: Polygon, size_of: SizeFunction, fixed: np.ndarray,
@@ -148,9 +152,13 @@ def interior_points(sheet: Polygon, size_of: SizeFunction, fixed: np.ndarray,
 
     Size band k holds the points where ``h`` lies in ``[size r^-(k+1), size r^-k)``
     (``r = ratio``), on a lattice of the band's geometric-mean spacing; the far field
-    (``h = size``) uses spacing ``size`` exactly.  Bands are merged from the finest,
-    dropping points closer than 0.6 h to points already kept, and points closer than
-    0.75 h to a ``fixed`` (boundary or constraint) vertex.
+    (``h = size``) uses spacing ``size`` exactly.  Each lattice is global (anchored at
+    the bounding box corner) and generated only in blocks of 16 x 16 sites where the
+    band can occur (h is grading-Lipschitz); a finer band is searched only inside the
+    blocks where the coarser one found h could be smaller, so refining a spot costs
+    ~log(size / h) bands, not the whole sheet at the finest spacing.  Bands are merged
+    from the finest, dropping points closer than 0.6 h to points already kept, and
+    points closer than 0.75 h to a ``fixed`` (boundary or constraint) vertex.
 
     Parameters
     ----------
@@ -167,6 +175,7 @@ def interior_points(sheet: Polygon, size_of: SizeFunction, fixed: np.ndarray,
     """
     size, grading = size_of.size, size_of.grading
     bounds = sheet.bounds
+    x0, y0 = bounds[0], bounds[1]
     h_min = size_of.minimum
     n_bands = max(0, int(math.ceil(math.log(size / h_min) / math.log(ratio) - 1e-9)))
     bands = [(np.inf, size * (1 - 1e-9), size)]             # (upper, lower, spacing) mm
@@ -175,20 +184,32 @@ def interior_points(sheet: Polygon, size_of: SizeFunction, fixed: np.ndarray,
         lower = size * ratio ** -(k + 1)
         spacing = math.sqrt(min(upper, size * ratio ** -k) * max(lower, h_min))
         bands.append((upper, 0.0 if k == n_bands - 1 else lower, spacing))
+    found = []
+    parents = None
+    for upper, lower, spacing in bands:  # coarsest first: each band seeds the next search
+        dy = spacing * SQRT3_2
+        bx, by = _BLOCK * spacing, _BLOCK * dy
+        blocks = _candidate_blocks(bounds, bx, by, parents)
+        centres = np.column_stack([x0 + (blocks[:, 0] + 0.5) * bx, y0 + (blocks[:, 1] + 0.5) * by])
+        reach = grading * 0.5 * math.hypot(bx, by)
+        hc = size_of(centres)
+        below = hc - reach < upper * ratio   # h may fall into this band or a finer one
+        here = (hc - reach < upper) & (hc + reach >= lower)
+        lo = np.column_stack([x0 + blocks[below, 0] * bx, y0 + blocks[below, 1] * by])
+        parents = np.concatenate([lo, lo + [bx, by]], axis=1)
+        b = blocks[here]
+        li, lj = np.meshgrid(np.arange(_BLOCK), np.arange(_BLOCK), indexing="ij")
+        i = (b[:, :1] * _BLOCK + li.ravel()[None, :]).ravel()
+        j = (b[:, 1:] * _BLOCK + lj.ravel()[None, :]).ravel()
+        pts = np.column_stack([x0 + (i + 0.5 * (j % 2)) * spacing, y0 + j * dy])
+        h = size_of(pts)
+        sel = (h < upper) & (h >= lower) & shapely.contains_xy(sheet, pts[:, 0], pts[:, 1])
+        found.append((pts[sel], h[sel]))
+        if not below.any():
+            break
     kept = np.zeros((0, 2))
     kept_h = np.zeros(0)
-    for upper, lower, spacing in reversed(bands):  # finest first
-        def keep_block(c, r, upper=upper, lower=lower):
-            hc = size_of(c)
-            return (hc - grading * r < upper) & (hc + grading * r >= lower)
-
-        pts = _lattice_level(bounds, spacing, keep_block)
-        if not len(pts):
-            continue
-        h = size_of(pts)
-        sel = (h < upper) & (h >= lower)
-        sel &= shapely.contains_xy(sheet, pts[:, 0], pts[:, 1])
-        pts, h = pts[sel], h[sel]
+    for pts, h in reversed(found):  # finest first
         if len(kept) and len(pts):
             d, _ = cKDTree(kept).query(pts)
             pts, h = pts[d >= 0.6 * h], h[d >= 0.6 * h]

@@ -36,6 +36,8 @@ from maskgen.relax.types import Mesh
 
 #: Largest mesh the mesher agrees to build (vertices).
 MAX_VERTICES = 200_000
+#: Smallest element size, relative to the sheet, the triangulation stays exact for.
+RESOLUTION = 1e-6
 
 
 def _length(name: str, value: float, *, allow_zero: bool = False) -> float:
@@ -141,6 +143,12 @@ def mesh_polygon(sheet: Polygon, *, constraints: Sequence = (),
     interface_size = _length("interface_size", size if interface_size is None else interface_size)
     x0, y0, x1, y1 = sheet.bounds
     diameter = max(x1 - x0, y1 - y0)
+    resolution = RESOLUTION * diameter
+    for name, value in (("refine_size", refine_size), ("interface_size", interface_size)):
+        if value < resolution:
+            raise GeometryError(
+                f"{name}={value:g} mm is below the triangulator's resolution "
+                f"{resolution:.3g} mm ({RESOLUTION:g} of the {diameter:g} mm sheet)")
     _too_many(sheet.area / (SQRT3_2 * size ** 2), max_vertices, size, diameter)
 
     rings, lines = gather_segments(sheet, constraints, lit, 1e-9 * diameter)
@@ -149,7 +157,7 @@ def mesh_polygon(sheet: Polygon, *, constraints: Sequence = (),
     _too_many((line_length + ring_length) / min(size, interface_size), max_vertices, size, diameter)
     vertices, edges = node_segments(np.concatenate([rings, lines]), 1e-8 * diameter)
     # short edges and narrow gaps of the input need elements of their own size
-    lfs = feature_sizes(vertices, edges)
+    lfs = np.maximum(feature_sizes(vertices, edges), resolution)
     small = lfs < min(size, interface_size)
     size_of = SizeFunction(
         size=size, grading=float(grading),

@@ -1,0 +1,111 @@
+"""``maskgen calibrate material|projector``: fit lab data into a calibration JSON."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from maskgen.errors import FileFormatError
+from maskgen.fileio import atomic_write, check_writable
+
+
+def _plot_path(plot: str | None, out: Path, suffix: str) -> Path | None:
+    if plot is None:
+        return None
+    return out.with_name(f"{out.stem}-{suffix}.png") if plot == "auto" else Path(plot)
+
+
+@click.group(help="""Fit calibration curves from lab data into one calibration JSON.
+
+\b
+Examples:
+  maskgen calibrate material templates/data/demo_material.csv --out output/cal.json
+  maskgen calibrate projector templates/data/demo_projector.csv --out output/cal.json""")
+def calibrate():
+    pass
+
+
+_common = [
+    click.option("--out", required=True, type=click.Path(dir_okay=False),
+                 help="Calibration JSON; created, or the other part of an existing file is kept."),
+    click.option("--plot", is_flag=False, flag_value="auto", default=None, metavar="[PATH]",
+                 help="Also write a PNG of data, fits and residuals (bare: beside --out)."),
+    click.option("--wavelength", "wavelength_nm", type=float, default=None, help="Wavelength, nm."),
+    click.option("--date", type=str, default=None, help="Measurement date (ISO, e.g. 2026-12-13)."),
+    click.option("--force", is_flag=True, help="Replace an existing part or plot."),
+]
+
+
+def _apply(options):
+    def deco(f):
+        for o in reversed(options):
+            f = o(f)
+        return f
+    return deco
+
+
+@calibrate.command(help="""Material curve intensity -> lambda_par from a lab CSV.
+
+Columns: intensity_mw_cm2 and lambda_par (or strain = 1 - lambda_par); optional
+exposure_s, sample. ';' separators and decimal commas are accepted; replicates are
+averaged; a monotone PCHIP and a Hill fit (with parameter uncertainties) are reported.
+
+\b
+Example:
+  maskgen calibrate material data.csv --out cal.json --plot --wavelength 365""")
+@click.argument("csv", type=click.Path(dir_okay=False))
+@_apply(_common)
+@click.option("--model", type=click.Choice(["pchip", "hill"]), default="pchip", show_default=True,
+              help="Curve used to invert lambda_par -> intensity.")
+@click.option("--temperature", "temperature_c", type=float, default=None, help="Temperature, deg C.")
+@click.option("--exposure", "exposure_s", type=float, default=None, help="Exposure time, s.")
+@click.option("--sample", type=str, default=None, help="Sample name.")
+def material(csv, out, plot, wavelength_nm, date, force, model, temperature_c, exposure_s, sample):
+    from maskgen.calibration import fit_material, plot_material, read_material_csv, update_calibration
+
+    if not Path(csv).exists():
+        raise FileFormatError(f"{csv}: no such file")
+    out = Path(out)
+    plot_path = _plot_path(plot, out, "material")
+    if plot_path:
+        check_writable(plot_path, force)
+    fit = fit_material(read_material_csv(csv), model=model, wavelength_nm=wavelength_nm,
+                       temperature_c=temperature_c, exposure_s=exposure_s, date=date, sample=sample)
+    update_calibration(out, material=fit, force=force)
+    click.echo(fit.summary())
+    click.echo(f"wrote {out} (material calibration)")
+    if plot_path:
+        atomic_write(plot_path, plot_material(fit), force=force)
+        click.echo(f"wrote {plot_path} (plot)")
+
+
+@calibrate.command(help="""Projector response grey -> intensity from a power-meter CSV.
+
+Columns: grey, intensity_mw_cm2. A monotone table (default) or a gamma fit.
+
+\b
+Example:
+  maskgen calibrate projector power.csv --out cal.json --plot""")
+@click.argument("csv", type=click.Path(dir_okay=False))
+@_apply(_common)
+@click.option("--model", type=click.Choice(["table", "gamma"]), default="table", show_default=True,
+              help="Curve used to invert intensity -> grey.")
+@click.option("--bits", type=click.Choice(["8", "16"]), default=None,
+              help="Grey depth of the data. [default: from the largest grey level]")
+def projector(csv, out, plot, wavelength_nm, date, force, model, bits):
+    from maskgen.calibration import fit_projector, plot_projector, read_projector_csv, update_calibration
+
+    if not Path(csv).exists():
+        raise FileFormatError(f"{csv}: no such file")
+    out = Path(out)
+    plot_path = _plot_path(plot, out, "projector")
+    if plot_path:
+        check_writable(plot_path, force)
+    fit = fit_projector(read_projector_csv(csv), model=model, bits=None if bits is None else int(bits),
+                        wavelength_nm=wavelength_nm, date=date)
+    update_calibration(out, projector=fit, force=force)
+    click.echo(fit.summary())
+    click.echo(f"wrote {out} (projector calibration)")
+    if plot_path:
+        atomic_write(plot_path, plot_projector(fit), force=force)
+        click.echo(f"wrote {plot_path} (plot)")

@@ -62,13 +62,14 @@ def cli() -> None:
 
 
 def _register() -> None:
-    from maskgen.cli import build, calibrate, check, patterns
+    from maskgen.cli import build, calibrate, check, disk, patterns
 
     for command in patterns.COMMANDS:
         cli.add_command(command)
     cli.add_command(check.check)
     cli.add_command(build.build)
     cli.add_command(calibrate.calibrate)
+    cli.add_command(disk.disk)
 
 
 _register()

@@ -123,7 +123,6 @@ class Cumulative:
         with np.errstate(invalid="ignore", divide="ignore"):
             x = np.where(span > 0, lo - f_lo * (hi - lo) / span, lo)
         x = np.clip(x, lo, hi)
-        scale = max(abs(self.a), abs(self.b))
         active = np.arange(x.size)
         for _ in range(max_iter):
             if active.size == 0:
@@ -138,8 +137,8 @@ class Cumulative:
             bad = ~np.isfinite(new) | (new < lo[active]) | (new > hi[active])
             new = np.where(bad, 0.5 * (lo[active] + hi[active]), new)
             x[active] = new
-            done = (residual == 0) | (np.abs(new - xa) <= 4e-16 * scale) | (
-                hi[active] - lo[active] <= 4e-16 * scale)
+            tol = 4e-16 * np.abs(new) + 1e-300
+            done = (residual == 0) | (np.abs(new - xa) <= tol) | (hi[active] - lo[active] <= tol)
             active = active[~done]
         return x.reshape(u.shape)
 

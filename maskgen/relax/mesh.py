@@ -143,15 +143,15 @@ def mesh_polygon(sheet: Polygon, *, constraints: Sequence = (),
     interface_size = _length("interface_size", size if interface_size is None else interface_size)
     x0, y0, x1, y1 = sheet.bounds
     diameter = max(x1 - x0, y1 - y0)
+    _too_many(sheet.area / (SQRT3_2 * size ** 2), max_vertices, size, diameter)
+    rings, lines = gather_segments(sheet, constraints, lit, 1e-9 * diameter)
     resolution = RESOLUTION * diameter
-    for name, value in (("refine_size", refine_size), ("interface_size", interface_size)):
-        if value < resolution:
+    for name, value, used in (("refine_size", refine_size, len(points_in)),
+                              ("interface_size", interface_size, len(lines))):
+        if used and value < resolution:
             raise GeometryError(
                 f"{name}={value:g} mm is below the triangulator's resolution "
                 f"{resolution:.3g} mm ({RESOLUTION:g} of the {diameter:g} mm sheet)")
-    _too_many(sheet.area / (SQRT3_2 * size ** 2), max_vertices, size, diameter)
-
-    rings, lines = gather_segments(sheet, constraints, lit, 1e-9 * diameter)
     line_length = float(np.linalg.norm(lines[:, 1] - lines[:, 0], axis=1).sum())
     ring_length = float(np.linalg.norm(rings[:, 1] - rings[:, 0], axis=1).sum())
     _too_many((line_length + ring_length) / min(size, interface_size), max_vertices, size, diameter)

@@ -184,9 +184,9 @@ def grey_png_bytes(grey_map: GreyMap, options: GreyOptions, provenance: Mapping[
     if px.dtype == bool:
         image = Image.fromarray(px.astype(np.uint8) * 255, "L").convert("1", dither=Image.Dither.NONE)
     elif px.dtype == np.uint16:
-        image = Image.fromarray(px, "I;16")
+        image = Image.fromarray(px)  # uint16 -> mode "I;16"
     else:
-        image = Image.fromarray(px, "L")
+        image = Image.fromarray(px)  # uint8 -> mode "L"
     meta = dict(provenance)
     meta["raster"] = {"width_px": int(px.shape[1]), "height_px": int(px.shape[0]),
                       "pixel_mm": grey_map.pixel_mm, "dpi": options.dpi, "bits": options.bits,

@@ -3,9 +3,10 @@
     python templates/data/make_demo.py          # rewrites demo_material.csv, demo_projector.csv
 
 ``demo_material.csv``: lambda_par of three samples at 0-120 mW/cm² in 10 mW/cm² steps,
-a sigmoidal (Hill) contraction from 1 to ~0.75, noise 0.005 (the paper's protocol:
-20 min exposure).  ``demo_projector.csv``: an 8-bit projector with gamma 2.2, ~100
-mW/cm² at full scale, a small black level, 0.5 % + 0.02 mW/cm² meter noise.
+a sigmoidal (Hill) contraction from 1 to ~0.46 (a strongly actuating sheet, deep
+enough for the paper's Fig. 5 designs), noise 0.005 (the paper's protocol:
+20 min exposure).  ``demo_projector.csv``: an 8-bit projector with gamma 2.2, ~130
+mW/cm² at full scale (above the material's calibrated 120), a small black level, 0.5 % + 0.02 mW/cm² meter noise.
 The numbers are synthetic; the tests check that they regenerate byte for byte.
 """
 from __future__ import annotations
@@ -16,11 +17,11 @@ import numpy as np
 
 SEED = 20240503
 #: The curve behind demo_material.csv: lambda_par = 1 - DELTA I^N / (I50^N + I^N).
-DELTA, I50_MW_CM2, N = 0.26, 45.0, 3.0
+DELTA, I50_MW_CM2, N = 0.55, 45.0, 3.0
 LAMBDA_NOISE = 0.005
 EXPOSURE_S = 1200.0
 #: The response behind demo_projector.csv: I = I_MAX (g/255)^GAMMA + OFFSET.
-I_MAX_MW_CM2, GAMMA, OFFSET_MW_CM2 = 100.0, 2.2, 0.05
+I_MAX_MW_CM2, GAMMA, OFFSET_MW_CM2 = 130.0, 2.2, 0.05
 
 
 def material_csv_text(seed: int = SEED) -> str:

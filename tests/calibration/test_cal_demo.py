@@ -31,14 +31,29 @@ def test_demo_material_calibrates_to_its_generating_curve(make_demo):
     m = fit_material(data)
     truth = np.array([make_demo.DELTA, make_demo.I50_MW_CM2, make_demo.N])
     assert np.all(np.abs(m.hill.params - truth) < 3 * m.hill.stderr)
-    assert 0.74 < m.lambda_range[0] < 0.77
+    assert 0.46 < m.lambda_range[0] < 0.50
     assert m.metadata.sample == "S1, S2, S3"
 
 
 def test_demo_projector_calibrates_to_gamma_2_2(make_demo):
     p = fit_projector(read_projector_csv(DATA / "demo_projector.csv"))
     assert abs(p.gamma.gamma - make_demo.GAMMA) < 3 * p.gamma.stderr[1]
-    assert 95 < p.intensity_range_mw_cm2[1] < 105
+    assert 125 < p.intensity_range_mw_cm2[1] < 135
     m = fit_material(read_material_csv(DATA / "demo_material.csv"))
     c = Calibration(m, p)
-    assert c.lambda_to_grey(np.linspace(*c.lambda_range, 50)).max_abs_lambda_error < 2e-3
+    assert c.lambda_to_grey(np.linspace(*c.lambda_range, 50)).max_abs_lambda_error < 4e-3  # 8 bit over a 0.52 range
+
+
+def test_shipped_demo_calibration_is_the_demo_data_fitted():
+    """maskgen/data/demo_calibration.json (``--calibration demo``) matches the CSVs."""
+    from importlib import resources
+
+    from maskgen.calibration import loads
+
+    shipped = loads(resources.files("maskgen").joinpath("data/demo_calibration.json").read_bytes())
+    m = fit_material(read_material_csv(DATA / "demo_material.csv"))
+    p = fit_projector(read_projector_csv(DATA / "demo_projector.csv"))
+    np.testing.assert_allclose(shipped.lambda_range, Calibration(m, p).lambda_range, rtol=1e-12)
+    lam = np.linspace(*shipped.lambda_range, 7)
+    np.testing.assert_allclose(shipped.lambda_to_intensity(lam), Calibration(m, p).lambda_to_intensity(lam),
+                               rtol=1e-10)

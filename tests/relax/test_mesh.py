@@ -1,0 +1,284 @@
+"""Mesher: conformity to interfaces, area, quality, refinement, holes, bad input."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import LineString, MultiLineString, Polygon, box
+
+from maskgen.errors import GeometryError
+from maskgen.layout import Layout
+from maskgen.patterns import anticone, array, bistrip, cone, snap
+from maskgen.relax.mesh import MAX_VERTICES, disk_polygon, mesh_disk, mesh_layout, mesh_polygon
+from maskgen.relax.types import Mesh
+
+#: Smallest angle the standard cases must reach (measured: 22-33 deg).
+ANGLE_FLOOR_DEG = 20.0
+
+_ELLIPSE = np.column_stack([5 * np.cos(np.linspace(0, 2 * np.pi, 40, endpoint=False)),
+                            3 * np.sin(np.linspace(0, 2 * np.pi, 40, endpoint=False))])
+_WAVE_X = np.linspace(-10, 10, 30)
+
+LAYOUTS = {
+    "cone": lambda: cone(lam_par=0.8),
+    "anticone": lambda: anticone(lam_par=0.8, nu=2.0),
+    "array": lambda: array(lam_par=0.8, nx=3, ny=2),
+    "bistrip-zigzag": lambda: bistrip(lam_par=0.8),
+    "bistrip-partial-tooth": lambda: bistrip(lam_par=0.9, pitch=3.3),
+    "bistrip-straight": lambda: bistrip(lam_par=0.8, join="straight"),
+    "snap-closed": lambda: snap(_ELLIPSE, lam_par=0.8, tooth=1.0, closed=True),
+    "snap-open": lambda: snap(np.column_stack([_WAVE_X, 3 * np.sin(_WAVE_X / 3)]), lam_par=0.8,
+                              tooth=1.5, sheet_bounds=(-10, -8, 10, 8)),
+}
+
+
+# -- helpers ---------------------------------------------------------------------------
+def mesh_edges(mesh: Mesh) -> np.ndarray:
+    f = mesh.faces
+    e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    return np.unique(e, axis=0)
+
+
+def covered_fraction(mesh: Mesh, segments: np.ndarray) -> np.ndarray:
+    """Per segment: total length of the mesh edges lying on it, over its length."""
+    e = mesh_edges(mesh)
+    a, b = mesh.points[e[:, 0]], mesh.points[e[:, 1]]
+    out = []
+    for p, q in segments:
+        length = np.linalg.norm(q - p)
+        u = (q - p) / length
+        n = np.array([-u[1], u[0]])
+        tol = 1e-9 * length
+        ta, tb = (a - p) @ u, (b - p) @ u
+        on = ((np.abs((a - p) @ n) < tol) & (np.abs((b - p) @ n) < tol)
+              & (np.minimum(ta, tb) > -tol) & (np.maximum(ta, tb) < length + tol))
+        out.append(np.abs(tb - ta)[on].sum() / length)
+    return np.array(out)
+
+
+def straddling_faces(mesh: Mesh, lit) -> int:
+    """Faces whose corners (nudged inside the face) are not all on the face's side."""
+    p = mesh.points[mesh.faces]
+    probe = (p + 1e-6 * (p.mean(axis=1, keepdims=True) - p)).reshape(-1, 2)
+    inside = shapely.contains_xy(lit, probe[:, 0], probe[:, 1]).reshape(-1, 3)
+    return int(np.sum(np.any(inside != (mesh.region == 1)[:, None], axis=1)))
+
+
+def all_angles_deg(mesh: Mesh) -> np.ndarray:
+    p = mesh.points[mesh.faces]
+    length = np.linalg.norm(p[:, [1, 2, 0]] - p[:, [2, 0, 1]], axis=2)   # opposite sides
+    a, b, c = length.T
+    cos = np.stack([(b * b + c * c - a * a) / (2 * b * c), (c * c + a * a - b * b) / (2 * c * a),
+                    (a * a + b * b - c * c) / (2 * a * b)], axis=1)
+    return np.degrees(np.arccos(np.clip(cos, -1, 1)))
+
+
+def euler_characteristic(mesh: Mesh) -> int:
+    return mesh.n_vertices - len(mesh_edges(mesh)) + mesh.n_faces
+
+
+def assert_valid(mesh: Mesh, area: float) -> None:
+    areas = mesh.face_areas()
+    assert np.all(areas > 0), "every face counter-clockwise, none degenerate"
+    assert areas.sum() == pytest.approx(area, rel=1e-9)
+    assert np.array_equal(np.unique(mesh.faces), np.arange(mesh.n_vertices)), "no stray vertex"
+    assert mesh.min_angle_deg == pytest.approx(all_angles_deg(mesh).min(), abs=1e-6)
+
+
+@pytest.fixture(scope="module", params=list(LAYOUTS))
+def meshed(request):
+    layout = LAYOUTS[request.param]()
+    return layout, mesh_layout(layout, size=layout.size_mm / 12)
+
+
+# -- conformity, area, quality ---------------------------------------------------------
+def test_every_interface_segment_is_a_chain_of_mesh_edges(meshed):
+    layout, mesh = meshed
+    covered = covered_fraction(mesh, layout.interfaces())
+    np.testing.assert_allclose(covered, 1.0, atol=1e-9)
+
+
+def test_union_of_mesh_edges_covers_the_interfaces(meshed):
+    layout, mesh = meshed
+    e = mesh_edges(mesh)
+    edges = MultiLineString([mesh.points[k] for k in e]).buffer(1e-9 * layout.size_mm)
+    assert all(edges.covers(LineString(s)) for s in layout.interfaces())
+
+
+def test_no_face_straddles_and_region_matches_lit(meshed):
+    layout, mesh = meshed
+    assert straddling_faces(mesh, layout.lit) == 0
+    lit_area = mesh.face_areas()[mesh.region == 1].sum()
+    assert lit_area == pytest.approx(layout.lit.area, rel=1e-9)
+
+
+def test_area_orientation_and_reported_quality(meshed):
+    layout, mesh = meshed
+    assert_valid(mesh, layout.sheet.area)
+    assert mesh.min_angle_deg >= ANGLE_FLOOR_DEG
+
+
+def test_tips_are_mesh_vertices(meshed):
+    layout, mesh = meshed
+    for tip in layout.tips:
+        assert np.min(np.hypot(*(mesh.points - [tip.x_mm, tip.y_mm]).T)) < 1e-9 * layout.size_mm
+
+
+@pytest.mark.parametrize("name", ["cone", "array", "bistrip-zigzag", "bistrip-straight"])
+def test_tiny_coarse_mesh(name):
+    layout = LAYOUTS[name]()
+    mesh = mesh_layout(layout, size=layout.size_mm / 3)
+    assert mesh.n_vertices < 200
+    assert_valid(mesh, layout.sheet.area)
+    np.testing.assert_allclose(covered_fraction(mesh, layout.interfaces()), 1.0, atol=1e-9)
+    assert straddling_faces(mesh, layout.lit) == 0
+    assert mesh.min_angle_deg >= ANGLE_FLOOR_DEG
+
+
+def test_far_field_edges_match_size_and_same_seed_same_mesh():
+    sheet = box(0, 0, 20, 10)
+    mesh = mesh_polygon(sheet, size=1.0)
+    e = mesh_edges(mesh)
+    length = np.linalg.norm(mesh.points[e[:, 1]] - mesh.points[e[:, 0]], axis=1)
+    assert np.median(length) == pytest.approx(1.0, rel=0.1)
+    again = mesh_polygon(sheet, size=1.0)
+    assert np.array_equal(mesh.points, again.points) and np.array_equal(mesh.faces, again.faces)
+    assert mesh.min_angle_deg >= 25
+
+
+# -- refinement --------------------------------------------------------------------------
+def _edge_lengths_by_distance(mesh: Mesh, point) -> tuple[np.ndarray, np.ndarray]:
+    e = mesh_edges(mesh)
+    mid = mesh.points[e].mean(axis=1)
+    return (np.linalg.norm(mesh.points[e[:, 1]] - mesh.points[e[:, 0]], axis=1),
+            np.hypot(*(mid - point).T))
+
+
+def test_edges_near_a_tip_are_shorter_than_far_away():
+    layout = cone(lam_par=0.8, size=20)
+    mesh = mesh_layout(layout, size=1.5, tip_size=0.1)
+    length, dist = _edge_lengths_by_distance(mesh, [0.0, 0.0])
+    near, far = length[dist < 0.3].mean(), length[dist > 7].mean()
+    assert near < 0.2 * far
+    assert near == pytest.approx(0.1 + 0.3 * 0.1, rel=0.4)    # h = 0.1 + 0.3 (d - 0.1)
+    unrefined = mesh_layout(layout, size=1.5, refine_tips=False)
+    length0, dist0 = _edge_lengths_by_distance(unrefined, [0.0, 0.0])
+    assert length0[dist0 < 0.5].mean() > 2 * near
+
+
+def test_refinement_point_and_grading_in_a_plain_polygon():
+    mesh = mesh_polygon(box(0, 0, 10, 10), size=1.0, refine_points=[[2.0, 3.0]], refine_size=0.05,
+                        refine_radius=0.0, grading=0.3)
+    length, dist = _edge_lengths_by_distance(mesh, [2.0, 3.0])
+    assert length[dist < 0.1].mean() < 0.15
+    # the size function h = 0.05 + 0.3 d (capped at 1) is followed within a factor 1.6
+    target = np.minimum(0.05 + 0.3 * dist, 1.0)
+    assert np.all(np.abs(np.log(length / target))[dist > 0.2] < np.log(1.6) + 0.5)
+    assert np.median(np.abs(np.log(length / target))) < np.log(1.25)
+    assert mesh.min_angle_deg >= 25
+
+
+def test_interfaces_are_refined_when_asked():
+    layout = bistrip(lam_par=0.8, join="straight")
+    mesh = mesh_layout(layout, size=2.0, interface_size=0.25, refine_tips=False)
+    length, dist = _edge_lengths_by_distance(mesh, [0.0, 0.0])
+    e = mesh_edges(mesh)
+    x_mid = np.abs(mesh.points[e].mean(axis=1)[:, 0])
+    assert length[x_mid < 0.3].mean() < 0.2 * length[x_mid > 10].mean()
+
+
+# -- disks, annuli, holes, constraints ---------------------------------------------------------
+def test_disk_and_tiny_disk():
+    for size in (1.0, 10 / 3):
+        mesh = mesh_disk(10.0, size=size)
+        assert_valid(mesh, disk_polygon(10.0, size=size).area)
+        assert euler_characteristic(mesh) == 1
+        assert mesh.min_angle_deg >= ANGLE_FLOOR_DEG
+    refined = mesh_disk(10.0, size=1.0, center_size=0.1)
+    length, dist = _edge_lengths_by_distance(refined, [0.0, 0.0])
+    assert length[dist < 0.3].mean() < 0.25
+
+
+def test_annulus_hole_is_respected():
+    mesh = mesh_disk(10.0, hole=3.0, size=0.8)
+    sheet = disk_polygon(10.0, hole=3.0, size=0.8)
+    assert_valid(mesh, sheet.area)
+    assert euler_characteristic(mesh) == 0          # one hole
+    r_centroid = np.hypot(*mesh.centroids().T)
+    assert r_centroid.min() > 3.0 * math.cos(math.pi / len(sheet.interiors[0].coords))
+    r = np.hypot(*mesh.points.T)
+    assert r.min() == pytest.approx(3.0, rel=1e-12) and r.max() == pytest.approx(10.0, rel=1e-12)
+    assert mesh.min_angle_deg >= ANGLE_FLOOR_DEG
+
+
+def test_polygon_with_hole_and_lit_region_touching_it():
+    sheet = Polygon([(0, 0), (12, 0), (12, 8), (0, 8)], [[(4, 2), (4, 6), (8, 6), (8, 2)]])
+    lit = box(0, 0, 6, 8).intersection(sheet)
+    mesh = mesh_polygon(sheet, lit=lit, size=1.0)
+    assert_valid(mesh, sheet.area)
+    assert euler_characteristic(mesh) == 0
+    assert not np.any(shapely.contains_xy(box(4, 2, 8, 6), *mesh.centroids().T))
+    interfaces = np.array([[[6, 0], [6, 2]], [[6, 6], [6, 8]]], float)
+    np.testing.assert_allclose(covered_fraction(mesh, interfaces), 1.0, atol=1e-9)
+    assert straddling_faces(mesh, lit) == 0
+
+
+def test_crossing_and_clipped_constraints():
+    sheet = box(0, 0, 10, 10)
+    constraints = [LineString([(-5, -5), (15, 15)]), np.array([[0.0, 10.0], [10.0, 0.0]]),
+                   np.array([[[2.0, 1.0], [2.0, 9.0]], [[1.0, 5.0], [9.0, 5.0]]])]
+    mesh = mesh_polygon(sheet, constraints=constraints, size=1.0, interface_size=0.4)
+    assert_valid(mesh, 100.0)
+    wanted = np.array([[[0, 0], [10, 10]], [[0, 10], [10, 0]], [[2, 1], [2, 9]], [[1, 5], [9, 5]]],
+                      float)
+    np.testing.assert_allclose(covered_fraction(mesh, wanted), 1.0, atol=1e-9)
+    assert mesh.min_angle_deg >= ANGLE_FLOOR_DEG
+
+
+def test_narrow_feature_is_resolved_with_good_angles():
+    # a 0.05 mm slot in a 10 mm sheet meshed at size 2: the slot sets the local size
+    lit = box(4.0, 0.0, 4.05, 10.0)
+    mesh = mesh_polygon(box(0, 0, 10, 10), lit=lit, size=2.0)
+    assert_valid(mesh, 100.0)
+    assert straddling_faces(mesh, lit) == 0
+    assert mesh.face_areas()[mesh.region == 1].sum() == pytest.approx(0.5, rel=1e-9)
+    assert mesh.min_angle_deg >= ANGLE_FLOOR_DEG
+
+
+# -- bad input --------------------------------------------------------------------------
+@pytest.mark.parametrize("kwargs, match", [
+    ({"size": 0.0}, "size=0.0"),
+    ({"size": -1.0}, "size=-1.0"),
+    ({"size": float("nan")}, "size=nan"),
+    ({"size": 1e-4}, r"size=0.0001 mm would need about .* vertices"),
+    ({"size": 1.0, "refine_points": [[1, 1]], "refine_size": 0.0}, "refine_size=0.0"),
+    ({"size": 1.0, "refine_points": [[1, 1]], "refine_size": 1e-9}, "refine_size=1e-09"),
+    ({"size": 1.0, "grading": 0.0}, "grading=0.0"),
+    ({"size": 1.0, "smooth_iterations": -1}, "smooth_iterations=-1"),
+    ({"size": 1.0, "constraints": [np.zeros((3, 3))]}, r"constraints\[0\] has shape"),
+    ({"size": 1.0, "max_vertices": 10}, "max_vertices=10"),
+])
+def test_bad_parameters_raise_geometry_error_naming_the_value(kwargs, match):
+    with pytest.raises(GeometryError, match=match):
+        mesh_polygon(box(0, 0, 10, 10), **kwargs)
+
+
+@pytest.mark.parametrize("sheet", [Polygon(), box(0, 0, 0, 1),
+                                   Polygon([(0, 0), (1, 1), (1, 0), (0, 1)]), "square"])
+def test_degenerate_sheets_raise(sheet):
+    with pytest.raises(GeometryError, match="sheet"):
+        mesh_polygon(sheet, size=1.0)
+
+
+def test_other_entry_points_validate():
+    with pytest.raises(GeometryError, match="hole=5"):
+        mesh_disk(5.0, hole=5.0, size=1.0)
+    with pytest.raises(GeometryError, match="radius=0"):
+        mesh_disk(0, size=1.0)
+    with pytest.raises(GeometryError, match="layout"):
+        mesh_layout("cone", size=1.0)
+    with pytest.raises(GeometryError, match=f"limit max_vertices={MAX_VERTICES}"):
+        mesh_layout(cone(), size=0.01)
+    assert isinstance(cone(), Layout)

@@ -15,9 +15,7 @@ from maskgen.fileio import atomic_write, check_writable
 
 TARGETS = ("cone", "sphere", "cylinder", "truncated-cone", "negative-k", "profile")
 
-#: Shortfalls in lambda_par this small (a projector's black level keeping lambda_par just
-#: under 1) are clipped with a warning rather than refused: far below any measurement.
-LAMBDA_SLACK = 1e-4
+from maskgen.render.grey import LAMBDA_SLACK  # noqa: E402  (shortfalls this small are clipped)
 
 #: key -> default; the command and ``maskgen build`` (pattern = "disk") share them.
 DISK_KEYS = {"target": None, "radius": 10.0, "hole": None, "nu": 0.5, "lambda": None,

@@ -14,10 +14,13 @@ height).  Two hazards (PHYSICS.md section 4, "Hazards"):
 
 A panel is accepted when ``|whole - halves| <= max(rtol * halves, atol)``, with
 ``atol = 1e-2 * rtol * |F(b)|`` so a singular end converges; the sum of the two halves
-is kept.  ``F`` at arbitrary points adds a Gauss rule on the partial panel.
+is kept.  Refinement stops with ``converged = False`` when an integrand's rounding noise
+exceeds ``rtol`` (dozens of panels whose total disagreement stops shrinking) or the
+panel budget runs out.  ``F`` at arbitrary points adds a Gauss rule on the partial panel.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Callable
@@ -180,6 +183,7 @@ def integrate(f: Integrand, a: float, b: float, *, breakpoints=(), beta: float =
     error = 0.0
     converged = False
     budget = left.size + max_panels
+    stalled, last_diff = 0, math.inf
     for _ in range(_MAX_LEVELS):
         mid = 0.5 * (left + right)
         halves = np.stack([_panels(f, left, mid, left == a, order, beta),
@@ -196,7 +200,12 @@ def integrate(f: Integrand, a: float, b: float, *, breakpoints=(), beta: float =
             converged = True
             break
         bad = ~ok
-        if sum(k[0].size for k in keep) + 2 * int(bad.sum()) > budget:
+        # Rounding noise above rtol shows as a total disagreement that halving many
+        # panels no longer shrinks (a singularity or a jump shrinks it by >= 2 a level).
+        total_diff = float(diff[bad].sum())
+        stalled = stalled + 1 if bad.sum() >= 64 and total_diff > 0.7 * last_diff else 0
+        last_diff = total_diff
+        if stalled >= 3 or sum(k[0].size for k in keep) + 2 * int(bad.sum()) > budget:
             error += float(diff[bad].sum())
             keep.append((left[bad], mid[bad], right[bad], halves[0][bad], halves[1][bad]))
             break

@@ -122,7 +122,7 @@ def _stimulus(lam_par, radius, hole, dlam_par):
     return spline, spline.derivative(), tuple(R_data[1:-1]), radius, hole
 
 
-def forward(lam_par, radius: float | None = None, *, nu: float = NU_LCE, hole: float | None = None,
+def forward_shape(lam_par, radius: float | None = None, *, nu: float = NU_LCE, hole: float | None = None,
             dlam_par: Callable | None = None, R_mm=None, n: int = 1001,
             order: int = DEFAULT_ORDER, rtol: float = DEFAULT_RTOL) -> Shape:
     """Shape of an azimuthal disk actuated by ``lambda_par(R)`` (eqs 3-4).

@@ -37,6 +37,7 @@ import numpy as np
 from maskgen.disk import _checks
 from maskgen.disk._quadrature import DEFAULT_ORDER, DEFAULT_RTOL, integrate
 from maskgen.disk.feasibility import check_design
+from maskgen.disk.forward import forward_shape
 from maskgen.disk.reference import ReferenceMap, sheet_map, meridian_length
 from maskgen.errors import DesignError
 from maskgen.material import NU_LCE
@@ -136,12 +137,10 @@ class Design:
         """The shape this design actually makes (forward problem on ``lambda_at``).
 
         Equals the target unless the design was clipped.  ``options`` go to
-        :func:`maskgen.disk.forward.forward`.
+        :func:`maskgen.disk.forward.forward_shape`.
         """
-        from maskgen.disk.forward import forward  # the forward problem does not know designs
-
         options.setdefault("R_mm", self.R_mm)
-        return forward(self.lambda_at, self.radius, nu=self.nu, hole=self.hole,
+        return forward_shape(self.lambda_at, self.radius, nu=self.nu, hole=self.hole,
                        dlam_par=self.dlambda_at, **options)
 
     def describe(self) -> dict:

@@ -255,3 +255,63 @@ def feature_sizes(vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:
     d = np.linalg.norm(vertices[v_idx] - (a + t[:, None] * ab), axis=1)
     np.minimum.at(lfs, v_idx, d)
     return lfs
+
+
+def _gap_to_other_edges(samples: np.ndarray, owner: np.ndarray, vertices: np.ndarray,
+                        edges: np.ndarray, reach: float) -> np.ndarray:
+    """Distance from each sample (on edge ``owner``) to the nearest edge not touching it."""
+    lines = shapely.linestrings(vertices[edges])
+    s_idx, e_idx = shapely.STRtree(lines).query(shapely.points(samples), predicate="dwithin",
+                                                distance=reach)
+    mine = edges[owner[s_idx]]
+    apart = ((edges[e_idx, 0] != mine[:, 0]) & (edges[e_idx, 0] != mine[:, 1])
+             & (edges[e_idx, 1] != mine[:, 0]) & (edges[e_idx, 1] != mine[:, 1]))
+    s_idx, e_idx = s_idx[apart], e_idx[apart]
+    a, b = vertices[edges[e_idx, 0]], vertices[edges[e_idx, 1]]
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", samples[s_idx] - a, ab) / np.einsum("ij,ij->i", ab, ab), 0, 1)
+    gap = np.full(len(samples), np.inf)
+    np.minimum.at(gap, s_idx, np.linalg.norm(samples[s_idx] - (a + t[:, None] * ab), axis=1))
+    return gap
+
+
+def _edge_samples(vertices: np.ndarray, edges: np.ndarray, spacing: np.ndarray):
+    """Interior sample points of each edge at about ``spacing (E,)`` mm: (points, owner)."""
+    a, b = vertices[edges[:, 0]], vertices[edges[:, 1]]
+    n = np.clip(np.ceil(np.linalg.norm(b - a, axis=1) / spacing), 1, 100_000).astype(np.int64)
+    owner = np.repeat(np.arange(len(edges)), n)
+    t = (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n) + 0.5) / n[owner]
+    return a[owner] + t[:, None] * (b - a)[owner], owner
+
+
+def narrow_gaps(vertices: np.ndarray, edges: np.ndarray, size: float,
+                resolution: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points along PSLG edges that face another edge closer than ``size``.
+
+    Each edge is sampled every ``size / 2``; where the gap to the nearest edge not
+    sharing a vertex with it (a thin slot, a zig-zag near the sheet edge) is below
+    ``size``, the edge is sampled again every gap length.  Neighbouring edges are left
+    out on purpose: their angle is handled at the vertex (:func:`feature_sizes`) and by
+    concentric-shell splitting, and counting them would refine every kink of a
+    polygonal circle.
+
+    Returns
+    -------
+    points : (K, 2) float64
+        Sample points with a gap below ``size``, mm.
+    gap : (K,) float64
+        The gap at each, mm (>= ``resolution``).
+    """
+    if len(edges) < 2:
+        return np.zeros((0, 2)), np.zeros(0)
+    samples, owner = _edge_samples(vertices, edges, np.full(len(edges), size / 2))
+    gap = _gap_to_other_edges(samples, owner, vertices, edges, size)
+    narrow_edge = np.full(len(edges), np.inf)
+    np.minimum.at(narrow_edge, owner, gap)
+    dense = np.flatnonzero(narrow_edge < size)
+    if len(dense) == 0:
+        return np.zeros((0, 2)), np.zeros(0)
+    samples, owner = _edge_samples(vertices, edges[dense], np.maximum(narrow_edge[dense], resolution))
+    gap = _gap_to_other_edges(samples, dense[owner], vertices, edges, size)
+    keep = gap < size
+    return samples[keep], np.maximum(gap[keep], resolution)

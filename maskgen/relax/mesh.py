@@ -29,8 +29,8 @@ from shapely.geometry import MultiPolygon, Point, Polygon
 from maskgen.errors import GeometryError
 from maskgen.layout import Layout, as_multipolygon
 from maskgen.relax._mesh_conform import conform, improve, smooth, triangle_angles_deg
-from maskgen.relax._mesh_pslg import (feature_sizes, gather_segments, node_segments,
-                                      resample_edges)
+from maskgen.relax._mesh_pslg import (feature_sizes, gather_segments, narrow_gaps,
+                                      node_segments, resample_edges)
 from maskgen.relax._mesh_sizing import SQRT3_2, SizeFunction, estimate_vertices, interior_points
 from maskgen.relax.types import Mesh
 
@@ -159,12 +159,14 @@ def mesh_polygon(sheet: Polygon, *, constraints: Sequence = (),
     # short edges and narrow gaps of the input need elements of their own size
     lfs = np.maximum(feature_sizes(vertices, edges), resolution)
     small = lfs < min(size, interface_size)
+    gap_points, gaps = narrow_gaps(vertices, edges, min(size, interface_size), resolution)
     size_of = SizeFunction(
         size=size, grading=float(grading),
-        points=np.concatenate([points_in, vertices[small]]),
-        point_size=np.concatenate([np.full(len(points_in), min(refine_size, size)), lfs[small]]),
+        points=np.concatenate([points_in, vertices[small], gap_points]),
+        point_size=np.concatenate([np.full(len(points_in), min(refine_size, size)), lfs[small],
+                                   gaps]),
         point_radius=np.concatenate([np.full(len(points_in), refine_radius),
-                                     np.zeros(small.sum())]),
+                                     np.zeros(small.sum() + len(gaps))]),
         lines=lines, line_size=min(interface_size, size))
     _too_many(estimate_vertices(sheet, size_of, line_length + ring_length), max_vertices,
               size, diameter)

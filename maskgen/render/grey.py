@@ -30,6 +30,8 @@ from PIL import Image, PngImagePlugin
 from maskgen.errors import RenderError
 
 METADATA_KEY = "maskgen"
+#: lambda_par this close outside the calibrated range is clipped, not refused.
+LAMBDA_SLACK = 1e-4
 
 
 class Dither(str, Enum):
@@ -127,8 +129,16 @@ def render_disk(lambda_at: Callable[[np.ndarray], np.ndarray], radius: float, ho
     bits = options.bits
     n = options.radial_samples
     R = np.linspace(hole, radius, n)
+    lam_lo, lam_hi = calibration.lambda_range
     lam = np.asarray(lambda_at(R), float)
-    lam_mid = np.asarray(lambda_at(0.5 * (R[1:] + R[:-1])), float)
+    off = np.maximum(lam_lo - lam, lam - lam_hi)
+    if np.nanmax(off) > LAMBDA_SLACK or not np.all(np.isfinite(lam)):
+        k = int(np.nanargmax(off))
+        raise RenderError(f"lambda_par={lam[k]:.6g} at R={R[k]:.4g} mm is outside what the calibration "
+                          f"delivers [{lam_lo:.6g}, {lam_hi:.6g}]")
+    # within LAMBDA_SLACK (e.g. a projector's black level just under lambda_par = 1): clip
+    lam = np.clip(lam, lam_lo, lam_hi)
+    lam_mid = np.clip(np.asarray(lambda_at(0.5 * (R[1:] + R[:-1])), float), lam_lo, lam_hi)
     interp_err = float(np.max(np.abs(0.5 * (lam[1:] + lam[:-1]) - lam_mid))) if n > 1 else 0.0
     levels = calibration.lambda_to_grey(lam, bits=bits)
     intensity = np.asarray(calibration.lambda_to_intensity(lam), float)
@@ -172,7 +182,7 @@ def render_disk(lambda_at: Callable[[np.ndarray], np.ndarray], radius: float, ho
     else:
         img = Image.fromarray(np.clip(np.rint(u * 255), 0, 255).astype(np.uint8), "L")
         on = np.asarray(img.convert("1", dither=Image.Dither.FLOYDSTEINBERG), dtype=bool)
-    on &= inside
+    on = on & inside
     frac_err = float(on[inside].mean() - u[inside].mean()) if inside.any() else 0.0
     return GreyMap(on, p, (float(centres[0]), float(centres[-1])), R, lam, intensity, grey_exact,
                    lam.copy(), float("nan"), interp_err, full, frac_err)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from maskgen.disk import Profile, design, forward
+from maskgen.disk import Profile, design, forward_shape
 from maskgen.disk.targets import Cylinder, NegativeK, SphereCap, TruncatedCone, UniformCone
 from maskgen.errors import DesignError
 
@@ -24,7 +24,7 @@ def test_uniform_lambda_makes_the_cone_sin_alpha_lambda_to_1_plus_nu(nu, form):
     lam = 0.8
     stimulus = {"number": lam, "callable": lambda R: np.full_like(R, lam),
                 "arrays": (np.linspace(0, 5, 11), np.full(11, lam))}[form]
-    shape = forward(stimulus, 5.0, nu=nu)
+    shape = forward_shape(stimulus, 5.0, nu=nu)
     sin_alpha = lam ** (1 + nu)
     np.testing.assert_allclose(shape.dpsi_drho, sin_alpha, rtol=1e-12)
     np.testing.assert_allclose(shape.psi_mm, sin_alpha * shape.rho_mm, rtol=1e-14, atol=1e-15)
@@ -64,25 +64,25 @@ def test_inverse_then_forward_reproduces_the_target(target, radius, nu):
 def test_round_trip_with_finite_differences_and_with_arrays():
     target = SphereCap(7.0)
     d = design(target, 10.0, n=401)
-    by_difference = forward(d.lambda_at, 10.0, n=101)
+    by_difference = forward_shape(d.lambda_at, 10.0, n=101)
     assert rel(by_difference.psi_mm, target.psi(by_difference.rho_mm)) < ROUND_TRIP
     np.testing.assert_allclose(by_difference.z_mm, 7.0 * (1 - np.cos(by_difference.rho_mm / 7.0)),
                                rtol=1e-9, atol=1e-12)
-    by_arrays = forward((d.R_mm, d.lambda_par), n=101)
+    by_arrays = forward_shape((d.R_mm, d.lambda_par), n=101)
     assert by_arrays.radius == 10.0 and by_arrays.hole == 0.0
     assert rel(by_arrays.psi_mm, target.psi(by_arrays.rho_mm)) < ROUND_TRIP
 
 
 def test_annulus_forward_starts_at_the_hole():
     d = design(Cylinder(2.0), 5.0)
-    shape = forward((d.R_mm, d.lambda_par))
+    shape = forward_shape((d.R_mm, d.lambda_par))
     assert shape.hole == 2.0 and shape.rho_mm[0] == 0.0 and shape.psi_mm[0] == pytest.approx(2.0)
     np.testing.assert_allclose(shape.psi_mm, 2.0, rtol=1e-8)
     np.testing.assert_allclose(shape.z_mm, shape.rho_mm, rtol=1e-7, atol=1e-9)
 
 
 def test_non_embeddable_stimulus_is_flagged_with_the_radii():
-    shape = forward(lambda R: 0.5 + 0.08 * R, 5.0, dlam_par=lambda R: np.full_like(R, 0.08))
+    shape = forward_shape(lambda R: 0.5 + 0.08 * R, 5.0, dlam_par=lambda R: np.full_like(R, 0.08))
     slope_at_rim = (0.5 + 0.16 * 5.0) * (0.5 + 0.08 * 5.0) ** 0.5
     assert shape.dpsi_drho[-1] == pytest.approx(slope_at_rim, rel=1e-12)
     assert not shape.embeddable_everywhere and not shape.embeddable[-1] and shape.embeddable[0]
@@ -96,14 +96,14 @@ def test_non_embeddable_stimulus_is_flagged_with_the_radii():
 
 
 @pytest.mark.parametrize("call, message", [
-    (lambda: forward(lambda R: 0.9 - 0.2 * R, 5.0), r"finite and > 0; it is not for R in \[4.5"),
-    (lambda: forward(-1.0, 5.0), "lambda_par=-1.0 must be a finite number > 0"),
-    (lambda: forward(0.8, None), "radius=None must be a finite length"),
-    (lambda: forward(0.8, 5.0, hole=6.0), "hole=6 mm must be smaller than radius=5 mm"),
-    (lambda: forward(([0, 1, 1], [0.9, 0.9, 0.9])), "strictly increasing R_mm"),
-    (lambda: forward(([0, 1, 2], [0.9, 0.9, 0.9]), 3.0), r"must lie inside the data's R range \[0, 2\] mm"),
-    (lambda: forward("abc", 5.0), "a number, a callable of R"),
-    (lambda: forward(0.8, 5.0, nu=-1), "nu=-1 must be a finite number >= 0"),
+    (lambda: forward_shape(lambda R: 0.9 - 0.2 * R, 5.0), r"finite and > 0; it is not for R in \[4.5"),
+    (lambda: forward_shape(-1.0, 5.0), "lambda_par=-1.0 must be a finite number > 0"),
+    (lambda: forward_shape(0.8, None), "radius=None must be a finite length"),
+    (lambda: forward_shape(0.8, 5.0, hole=6.0), "hole=6 mm must be smaller than radius=5 mm"),
+    (lambda: forward_shape(([0, 1, 1], [0.9, 0.9, 0.9])), "strictly increasing R_mm"),
+    (lambda: forward_shape(([0, 1, 2], [0.9, 0.9, 0.9]), 3.0), r"must lie inside the data's R range \[0, 2\] mm"),
+    (lambda: forward_shape("abc", 5.0), "a number, a callable of R"),
+    (lambda: forward_shape(0.8, 5.0, nu=-1), "nu=-1 must be a finite number >= 0"),
 ])
 def test_forward_errors(call, message):
     with pytest.raises(DesignError, match=message):
@@ -111,7 +111,7 @@ def test_forward_errors(call, message):
 
 
 def test_shape_is_frozen_and_describes_itself():
-    shape = forward(0.9, 4.0, n=5)
+    shape = forward_shape(0.9, 4.0, n=5)
     with pytest.raises(dataclasses.FrozenInstanceError):
         shape.radius = 1.0
     with pytest.raises(ValueError):

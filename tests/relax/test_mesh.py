@@ -103,7 +103,10 @@ def test_every_interface_segment_is_a_chain_of_mesh_edges(meshed):
 def test_union_of_mesh_edges_covers_the_interfaces(meshed):
     layout, mesh = meshed
     e = mesh_edges(mesh)
-    edges = MultiLineString([mesh.points[k] for k in e]).buffer(1e-9 * layout.size_mm)
+    interfaces = MultiLineString(list(layout.interfaces()))
+    mid = mesh.points[e].mean(axis=1)
+    near = shapely.dwithin(interfaces, shapely.points(mid), 1e-9 * layout.size_mm)
+    edges = MultiLineString([mesh.points[k] for k in e[near]]).buffer(1e-9 * layout.size_mm)
     assert all(edges.covers(LineString(s)) for s in layout.interfaces())
 
 

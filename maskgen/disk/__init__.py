@@ -18,5 +18,5 @@ from maskgen.disk.targets import (Cylinder, NegativeK, Profile, SphereCap, Targe
                                   UniformCone)
 
 __all__ = ["Cylinder", "DEFAULT_LAM_MIN", "Design", "NegativeK", "Profile", "ReferenceMap",
-           "Shape", "SphereCap", "Target", "TruncatedCone", "UniformCone", "design", "forward_shape",
-           "meridian_length"]
+           "Shape", "SphereCap", "Target", "TruncatedCone", "UniformCone", "design",
+           "forward_shape", "meridian_length"]

@@ -53,7 +53,7 @@ class TargetBase:
 
     @property
     def breakpoints(self) -> tuple[float, ...]:
-        """Arclengths (mm) where ``psi`` is not smooth (spline knots); quadrature panels start there."""
+        """Arclengths (mm) where ``psi`` is not smooth (spline knots): panels start there."""
         return ()
 
     @property

@@ -14,7 +14,8 @@ def _is_number(value) -> bool:
 
 def length(name: str, value, *, allow_zero: bool = False) -> float:
     """A finite length in mm, ``> 0`` (or ``>= 0`` with ``allow_zero``)."""
-    if not _is_number(value) or not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+    if not _is_number(value) or not math.isfinite(value) or value < 0 or (
+            value == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
         raise DesignError(f"{name}={value!r} must be a finite length in mm {bound}")
     return float(value)
@@ -37,8 +38,16 @@ def poisson(nu) -> float:
     return float(nu)
 
 
+def tolerance(name: str, value) -> float:
+    """A relative tolerance in [1e-15, 1e-3]."""
+    if not _is_number(value) or not 1e-15 <= value <= 1e-3:
+        raise DesignError(f"{name}={value!r} must be a number in [1e-15, 1e-3]")
+    return float(value)
+
+
 def count(name: str, value, *, lower: int = 2, upper: int = 10_000_000) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lower <= value <= upper:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not (
+            lower <= value <= upper):
         raise DesignError(f"{name}={value!r} must be an integer in [{lower}, {upper}]")
     return int(value)
 

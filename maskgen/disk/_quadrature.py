@@ -12,11 +12,13 @@ height).  Two hazards (PHYSICS.md section 4, "Hazards"):
   on a panel and on its two halves disagree, which grades the mesh geometrically
   towards the singularity.
 
-A panel is accepted when ``|whole - halves| <= max(rtol * halves, atol)``, with
-``atol = 1e-2 * rtol * |F(b)|`` so a singular end converges; the sum of the two halves
-is kept.  Refinement stops with ``converged = False`` when an integrand's rounding noise
-exceeds ``rtol`` (dozens of panels whose total disagreement stops shrinking) or the
-panel budget runs out.  ``F`` at arbitrary points adds a Gauss rule on the partial panel.
+A panel ``[l, r]`` is accepted when ``|whole - halves| <= max(rtol * halves, atol)``,
+with ``atol = 1e-2 * rtol * F(l)`` so a singular end converges while ``F`` stays
+relatively accurate near ``a`` (or ``F(b)`` for heights, ``local=False``); the sum of
+the two halves is kept.  Refinement stops with ``converged = False`` when the
+integrand's rounding noise exceeds ``rtol`` (dozens of panels whose total disagreement
+stops shrinking) or the panel budget runs out.  ``F`` at arbitrary points adds a Gauss
+rule on the partial panel.
 """
 from __future__ import annotations
 
@@ -146,9 +148,27 @@ class Cumulative:
         return x.reshape(u.shape)
 
 
+def _floor(keep: list, left: np.ndarray, both: np.ndarray, rtol: float, local: bool) -> np.ndarray:
+    """Absolute tolerance of each active panel: ``1e-2 rtol F(left)`` (or ``F(b)``).
+
+    Relative to the integral *up to* the panel, so a singular end converges while
+    ``F`` keeps its relative accuracy next to ``a`` (where ``F`` is small); with
+    ``local=False`` relative to the whole integral.
+    """
+    lefts = np.concatenate([left] + [np.concatenate([k[0], k[1]]) for k in keep])
+    values = np.concatenate([both] + [np.concatenate([k[3], k[4]]) for k in keep])
+    if not local:
+        return np.full(left.shape, max(1e-2 * rtol * abs(float(values.sum())), 1e-300))
+    order = np.argsort(lefts, kind="stable")
+    before = np.empty_like(values)
+    before[order] = np.cumsum(values[order]) - values[order]
+    return np.maximum(1e-2 * rtol * np.abs(before[: left.size]), 1e-300)
+
+
 def integrate(f: Integrand, a: float, b: float, *, breakpoints=(), beta: float = 0.0,
               order: int = DEFAULT_ORDER, rtol: float = DEFAULT_RTOL,
-              initial: int = 4, max_panels: int = DEFAULT_MAX_PANELS) -> Cumulative:
+              initial: int = 4, max_panels: int = DEFAULT_MAX_PANELS,
+              local: bool = True) -> Cumulative:
     """Cumulative integral of ``f >= 0`` on ``[a, b]`` by adaptive composite Gauss rules.
 
     Parameters
@@ -166,20 +186,24 @@ def integrate(f: Integrand, a: float, b: float, *, breakpoints=(), beta: float =
     rtol : float
         Relative tolerance per panel.
     initial : int
-        Panels per span between breakpoints before refinement.
+        Panels per span between breakpoints before refinement (1 with over 15 breakpoints).
     max_panels : int
         Refinement budget beyond the initial panels; exhausted, the result is returned
         with ``converged = False``.
+    local : bool
+        Keep ``F(x)`` relatively accurate for all ``x`` (True), or only relative to
+        ``F(b)`` (False: enough for a height, and robust to noise where ``F`` is tiny).
     """
     spans = np.unique(np.concatenate([[a, b], np.asarray(breakpoints, float)]))
     spans = spans[(spans >= a) & (spans <= b)]
+    if spans.size > 16:  # many breakpoints (spline knots) already resolve the integrand
+        initial = 1
     frac = np.linspace(0.0, 1.0, initial + 1)
     edges = (spans[:-1, None] + np.diff(spans)[:, None] * frac).ravel()
     edges = np.unique(edges)
     left, right = edges[:-1], edges[1:]
     whole = _panels(f, left, right, left == a, order, beta)
     keep: list[tuple[np.ndarray, ...]] = []
-    atol = 0.0
     error = 0.0
     converged = False
     budget = left.size + max_panels
@@ -190,9 +214,7 @@ def integrate(f: Integrand, a: float, b: float, *, breakpoints=(), beta: float =
                            _panels(f, mid, right, np.zeros_like(mid, bool), order, beta)])
         both = halves.sum(axis=0)
         diff = np.abs(whole - both)
-        total = sum(float(k[3].sum() + k[4].sum()) for k in keep) + float(both.sum())
-        atol = max(atol, 1e-2 * rtol * abs(total), 1e-300)
-        ok = diff <= np.maximum(rtol * np.abs(both), atol)
+        ok = diff <= np.maximum(rtol * np.abs(both), _floor(keep, left, both, rtol, local))
         ok |= (right - left) <= 8e-16 * max(abs(a), abs(b))  # cannot split further
         error += float(diff[ok].sum())
         keep.append((left[ok], mid[ok], right[ok], halves[0][ok], halves[1][ok]))

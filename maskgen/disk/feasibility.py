@@ -53,7 +53,8 @@ def check_design(target, rho: np.ndarray, R: np.ndarray, lam: np.ndarray,
         message = (f"the {kind} target needs lambda_par up to {lam[over].max():.6g} > 1 (an "
                    f"expansion; the sheet only contracts) for R in {runs(R, over)} mm")
         if R[0] > 0 and over[0]:
-            message += f" (the hole's reference radius {R[0]:.6g} mm is below the inner rim's actuated radius)"
+            message += (f" (the hole's reference radius {R[0]:.6g} mm is below the inner rim's "
+                        "actuated radius)")
         if not clip:
             raise DesignError(message + "; pass clip=True to clip lambda_par to 1")
         warnings.append(message + "; clipped to 1, so the shape differs from the target there")

@@ -98,7 +98,8 @@ def _stimulus(lam_par, radius, hole, dlam_par):
             raise DesignError(f"lambda_par={lam_par!r} must be a finite number > 0")
         return (lambda R: np.full_like(np.asarray(R, float), value),
                 lambda R: np.zeros_like(np.asarray(R, float)), (),
-                _checks.length("radius", radius), _checks.length("hole", hole or 0.0, allow_zero=True))
+                _checks.length("radius", radius),
+                _checks.length("hole", hole or 0.0, allow_zero=True))
     if callable(lam_par):
         radius = _checks.length("radius", radius)
         hole = _checks.length("hole", hole or 0.0, allow_zero=True)
@@ -122,9 +123,10 @@ def _stimulus(lam_par, radius, hole, dlam_par):
     return spline, spline.derivative(), tuple(R_data[1:-1]), radius, hole
 
 
-def forward_shape(lam_par, radius: float | None = None, *, nu: float = NU_LCE, hole: float | None = None,
-            dlam_par: Callable | None = None, R_mm=None, n: int = 1001,
-            order: int = DEFAULT_ORDER, rtol: float = DEFAULT_RTOL) -> Shape:
+def forward_shape(lam_par, radius: float | None = None, *, nu: float = NU_LCE,
+                  hole: float | None = None, dlam_par: Callable | None = None, R_mm=None,
+                  n: int = 1001, breakpoints=(), order: int = DEFAULT_ORDER,
+                  rtol: float = DEFAULT_RTOL) -> Shape:
     """Shape of an azimuthal disk actuated by ``lambda_par(R)`` (eqs 3-4).
 
     Parameters
@@ -143,6 +145,9 @@ def forward_shape(lam_par, radius: float | None = None, *, nu: float = NU_LCE, h
         differences (about 1e-12 relative), which only ``z`` and the slope use.
     R_mm : array_like, optional
         Output grid (mm) in ``[hole, radius]``; else ``n`` uniform points.
+    breakpoints : sequence of float
+        Reference radii (mm) where ``lam_par`` is not smooth (the knots of arrays are
+        added); quadrature panels start there.
     order, rtol : int, float
         Gauss nodes and relative tolerance per quadrature panel.
 
@@ -153,7 +158,10 @@ def forward_shape(lam_par, radius: float | None = None, *, nu: float = NU_LCE, h
         :meth:`Shape.require_embeddable` turns it into one.
     """
     nu = _checks.poisson(nu)
-    lam, dlam, breakpoints, radius, hole = _stimulus(lam_par, radius, hole, dlam_par)
+    order = _checks.count("order", order, lower=2, upper=200)
+    rtol = _checks.tolerance("rtol", rtol)
+    lam, dlam, knots, radius, hole = _stimulus(lam_par, radius, hole, dlam_par)
+    breakpoints = np.concatenate([np.asarray(breakpoints, float).ravel(), knots])
     if hole >= radius:
         raise DesignError(f"hole={hole:.6g} mm must be smaller than radius={radius:.6g} mm")
     if R_mm is None:
@@ -190,12 +198,14 @@ def forward_shape(lam_par, radius: float | None = None, *, nu: float = NU_LCE, h
 
     sample = np.unique(np.concatenate([sample, stretch.edges]))
     num, den = slope(sample)[:2]
-    steep = np.abs(num / den) > 1 + SLOPE_TOL
+    sample_slope = np.abs(num / den)
+    steep = sample_slope > 1 + SLOPE_TOL
     end = float(sample[np.argmax(steep)]) if steep.any() else radius
     z_grid = np.full(grid.shape, np.nan)
     converged = stretch.converged
     if end > hole:
-        height_integral = integrate(dz_dR, hole, end, breakpoints=breakpoints, order=order, rtol=rtol)
+        height_integral = integrate(dz_dR, hole, end, breakpoints=breakpoints, order=order,
+                                    rtol=rtol, local=False)
         inside = grid <= end
         z_grid[inside] = height_integral(grid[inside])
         converged = converged and height_integral.converged
@@ -204,7 +214,7 @@ def forward_shape(lam_par, radius: float | None = None, *, nu: float = NU_LCE, h
     embeddable = np.abs(dpsi_drho) <= 1 + SLOPE_TOL
     lam_grid = np.asarray(lam(grid), float)
     if steep.any():
-        message = (f"no embedding: |dpsi/drho| up to {np.abs(num / den).max():.6g} > 1 for R in "
+        message = (f"no embedding: |dpsi/drho| up to {sample_slope.max():.6g} > 1 for R in "
                    f"{_checks.runs(sample, steep)} mm; z is undefined from R={end:.6g} mm on")
     else:
         message = "embeds everywhere (|dpsi/drho| <= 1)"

@@ -31,14 +31,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping
 
 import numpy as np
 
 from maskgen.disk import _checks
 from maskgen.disk._quadrature import DEFAULT_ORDER, DEFAULT_RTOL, integrate
-from maskgen.disk.feasibility import check_design
+from maskgen.disk.feasibility import LAMBDA_TOL, check_design
 from maskgen.disk.forward import forward_shape
-from maskgen.disk.reference import ReferenceMap, sheet_map, meridian_length
+from maskgen.disk.reference import ReferenceMap, meridian_length, sheet_map
+from maskgen.disk.targets import Target
 from maskgen.errors import DesignError
 from maskgen.material import NU_LCE
 
@@ -64,10 +67,11 @@ class Design:
     closed disk), ``c`` (mm**(1+nu), eq. 6), ``rho_max`` (mm), ``rim_radius`` =
     ``psi(rho_max)`` and ``height`` = ``z(rho_max)`` (mm), ``polar_angle_rad`` (caps
     only, ``rho_max/A``; else None), ``lambda_required_min/max`` (before clipping),
-    ``inner_lambda``, ``lam_min``, ``clipped`` and ``warnings`` (tuple of str).
+    ``inner_lambda``, ``lam_min``, ``clipped``, ``warnings`` (tuple of str) and
+    ``quadrature`` (order, rtol, panel counts, error estimates).
     """
 
-    target: object
+    target: Target
     radius: float
     nu: float
     hole: float
@@ -87,7 +91,7 @@ class Design:
     lam_min: float
     clipped: bool
     warnings: tuple[str, ...]
-    quadrature: dict
+    quadrature: Mapping[str, float]
     reference_map: ReferenceMap = field(repr=False)
 
     @property
@@ -108,7 +112,11 @@ class Design:
         return self.reference_map.rho(self._inside(R))
 
     def lambda_at(self, R) -> np.ndarray:
-        """``lambda_par`` at reference radii ``R`` (mm) in ``[hole, radius]`` (clipped if the design is)."""
+        """``lambda_par`` at reference radii ``R`` (mm) in ``[hole, radius]``.
+
+        Clipped into ``[lam_min, 1]`` if the design is.  Exact to rounding: ``rho(R)`` by
+        Newton on eq. 6, then eq. 7.
+        """
         R = self._inside(R)
         lam = self.reference_map.lam(self.reference_map.rho(R), R)
         return np.clip(lam, self.lam_min, 1.0) if self.clipped else lam
@@ -140,8 +148,10 @@ class Design:
         :func:`maskgen.disk.forward.forward_shape`.
         """
         options.setdefault("R_mm", self.R_mm)
+        knots = np.asarray(self.target.breakpoints, float)
+        options.setdefault("breakpoints", self.reference_map.R(knots[knots < self.rho_max]))
         return forward_shape(self.lambda_at, self.radius, nu=self.nu, hole=self.hole,
-                       dlam_par=self.dlambda_at, **options)
+                             dlam_par=self.dlambda_at, **options)
 
     def describe(self) -> dict:
         """Plain numbers for the design report (lengths mm, angles deg and rad)."""
@@ -150,7 +160,8 @@ class Design:
             "target": self.target.describe(), "nu": self.nu, "radius_mm": self.radius,
             "hole_mm": self.hole, "c": self.c, "rho_max_mm": self.rho_max,
             "rim_radius_mm": self.rim_radius, "height_mm": self.height,
-            "polar_angle_rad": polar, "polar_angle_deg": None if polar is None else math.degrees(polar),
+            "polar_angle_rad": polar,
+            "polar_angle_deg": None if polar is None else math.degrees(polar),
             "lambda_required_min": self.lambda_required_min,
             "lambda_required_max": self.lambda_required_max, "inner_lambda": self.inner_lambda,
             "lam_min": self.lam_min, "clipped": self.clipped, "warnings": list(self.warnings),
@@ -158,7 +169,7 @@ class Design:
         }
 
     def profile(self) -> dict:
-        """Equal-length lists ``R_mm, rho_mm, lambda_par, psi_mm, z_mm`` for machine-readable reports."""
+        """Equal-length lists ``R_mm, rho_mm, lambda_par, psi_mm, z_mm`` for reports."""
         return {name: getattr(self, name).tolist()
                 for name in ("R_mm", "rho_mm", "lambda_par", "psi_mm", "z_mm")}
 
@@ -203,6 +214,7 @@ def design(target, radius: float, *, nu: float = NU_LCE, hole: float | None = No
     nu = _checks.poisson(nu)
     lam_min = _checks.fraction("lam_min", lam_min)
     order = _checks.count("order", order, lower=2, upper=200)
+    rtol = _checks.tolerance("rtol", rtol)
     rmap, rho_max = sheet_map(target, radius, nu, hole, inner_lambda, rim_radius, order, rtol)
     hole_radius = rmap.hole
     if R_mm is None:
@@ -230,13 +242,14 @@ def design(target, radius: float, *, nu: float = NU_LCE, hole: float | None = No
                         f"with nu={nu:g} the same cone needs lambda_par={float(lam[0]):.6g}")
 
     height_integral = integrate(target.dz, 0.0, rho_max, breakpoints=target.breakpoints,
-                                order=order, rtol=rtol)
+                                order=order, rtol=rtol, local=False)
     for name, integral in (("R(rho)", rmap.integral), ("z(rho)", height_integral)):
         if not integral.converged:
-            warnings.append(f"quadrature of {name} did not converge (error estimate "
-                            f"{integral.error_estimate:.3g}); raise order")
-    clipped = clip and bool(((sample_lam < lam_min) | (sample_lam > 1.0)).any())
-    arrays = {"R_mm": grid, "rho_mm": rho, "lambda_par": np.clip(lam, lam_min, 1.0) if clipped else lam,
+            warnings.append(f"quadrature of {name} stopped short of rtol={rtol:g} (rounding "
+                            f"noise or budget; error estimate {integral.error_estimate:.3g})")
+    clipped = clip and bool(((sample_lam < lam_min) | (sample_lam > 1.0 + LAMBDA_TOL)).any())
+    arrays = {"R_mm": grid, "rho_mm": rho,
+              "lambda_par": np.clip(lam, lam_min, 1.0) if clipped else lam,
               "psi_mm": np.asarray(target.psi(rho), float), "z_mm": height_integral(rho)}
     for value in arrays.values():
         value.setflags(write=False)
@@ -245,11 +258,13 @@ def design(target, radius: float, *, nu: float = NU_LCE, hole: float | None = No
         target=target, radius=radius, nu=nu, hole=hole_radius, c=rmap.c, rho_max=rho_max,
         **arrays, rim_radius=float(target.psi(np.array([rho_max]))[0]),
         height=float(height_integral.values[-1]), polar_angle_rad=polar,
-        lambda_required_min=float(np.min(sample_lam)), lambda_required_max=float(np.max(sample_lam)),
+        lambda_required_min=float(np.min(sample_lam)),
+        lambda_required_max=float(np.max(sample_lam)),
         inner_lambda=float(sample_lam[0]), lam_min=lam_min, clipped=clipped,
         warnings=tuple(warnings),
-        quadrature={"order": order, "rtol": rtol, "panels_R": int(rmap.integral.edges.size - 1),
+        quadrature=MappingProxyType({
+                    "order": order, "rtol": rtol, "panels_R": int(rmap.integral.edges.size - 1),
                     "panels_z": int(height_integral.edges.size - 1),
                     "error_estimate_R": rmap.integral.error_estimate,
-                    "error_estimate_z": height_integral.error_estimate},
+                    "error_estimate_z": height_integral.error_estimate}),
         reference_map=rmap)

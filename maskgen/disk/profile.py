@@ -6,8 +6,9 @@ piecewise cubic (Hermite) through the points with PCHIP (Fritsch--Carlson) knot 
 limited so that the interpolant itself satisfies ``|psi'| <= 1`` wherever the data's
 secants do: on a segment with secant ``D`` both end slopes in
 ``[3D - 2, 3D + 2] n [-1, 1]`` keep the cubic's slope in ``[-1, 1]`` (the slope is
-linear in the end slopes; the box's corners are checked in the tests).  Points too
-sparse for that (a kink) are refused with the arclength named.
+linear in the end slopes, so the box's corners bound it; a property test checks it).
+Plain PCHIP would not: a cap sampled through its pole gets ``psi'(0) = 1 + h**2/3``.
+Points too sparse for that (a kink) are refused with the arclength named.
 
 CSV: one row per point, comma-, semicolon-, tab- or space-separated; with ``;`` or tab
 separators decimal commas are accepted.  A header row naming ``rho,psi`` or ``r,z``
@@ -67,7 +68,8 @@ class Profile(TargetBase):
         rho = np.array(self.rho_data, dtype=float).ravel()
         psi = np.array(self.psi_data, dtype=float).ravel()
         if rho.size != psi.size:
-            raise DesignError(f"rho and psi must have the same length, got {rho.size} and {psi.size}")
+            raise DesignError(f"rho and psi must have the same length, got {rho.size} and "
+                              f"{psi.size}")
         if rho.size < 2:
             raise DesignError(f"a profile needs at least 2 points, got {rho.size}")
         for name, values in (("rho", rho), ("psi", psi)):

@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import brentq
 
 from maskgen.disk import _checks
 from maskgen.disk._quadrature import DEFAULT_ORDER, DEFAULT_RTOL, Cumulative, integrate
@@ -53,17 +54,10 @@ class ReferenceMap:
         nu = self.nu
         return ((1 + nu) * (self.integral(rho) + self.c)) ** (1 / (1 + nu))
 
-    def _u(self, R: np.ndarray) -> np.ndarray:
-        """``R**(1+nu)/(1+nu) - c`` without cancellation near the hole."""
-        nu = self.nu
-        if self.hole == 0.0:
-            return R ** (1 + nu) / (1 + nu)
-        return self.c * np.expm1((1 + nu) * np.log1p((R - self.hole) / self.hole))
-
     def rho(self, R) -> np.ndarray:
         """Arclength (mm) of the circle of reference radius ``R`` (mm): inverse of eq. 6."""
         R = np.asarray(R, float)
-        return self.integral.solve(self._u(R))
+        return self.integral.solve(_target_integral(R, self.nu, self.hole))
 
     def lam(self, rho, R) -> np.ndarray:
         """``lambda_par = psi/R`` (eq. 7), with ``psi'(0)**(1/(1+nu))`` at a closed pole."""
@@ -72,8 +66,21 @@ class ReferenceMap:
             out = np.asarray(self.target.psi(rho), float) / R
         pole = R == 0
         if pole.any():
-            out = np.where(pole, np.abs(self.target.dpsi(np.zeros(1))[0]) ** (1 / (1 + self.nu)), out)
+            slope = abs(float(self.target.dpsi(np.zeros(1))[0]))
+            out = np.where(pole, slope ** (1 / (1 + self.nu)), out)
         return out
+
+
+def _target_integral(R, nu: float, hole: float) -> np.ndarray:
+    """``R**(1+nu)/(1+nu) - c``: the value of ``int_0^rho psi**nu`` at reference radius R.
+
+    Written as ``c expm1((1+nu) log1p((R - hole)/hole))`` for an annulus so it keeps
+    its digits next to the hole.
+    """
+    R = np.asarray(R, float)
+    if hole == 0.0:
+        return R ** (1 + nu) / (1 + nu)
+    return hole ** (1 + nu) / (1 + nu) * np.expm1((1 + nu) * np.log1p((R - hole) / hole))
 
 
 def _rim_constant(target, radius, nu, hole, inner_lambda, rim_radius) -> float | None:
@@ -130,15 +137,11 @@ def _first_crossing(target, level: float, rho_end: float) -> float | None:
     hit = np.flatnonzero(np.sign(gap[:-1]) * np.sign(gap[1:]) <= 0)
     if hit.size == 0:
         return None
-    lo, hi = rho[hit[0]], rho[hit[0] + 1]
-    sign_lo = np.sign(gap[hit[0]])
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if np.sign(float(target.psi(np.array([mid]))[0]) - level) == sign_lo and sign_lo != 0:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi) if sign_lo != 0 else float(lo)
+    k = int(hit[0])
+    if gap[k] == 0.0:
+        return float(rho[k])
+    return brentq(lambda r: float(target.psi(np.array([r]))[0]) - level, rho[k], rho[k + 1],
+                  xtol=1e-15 * rho_end, rtol=1e-15)
 
 
 def sheet_map(target, radius: float, nu: float, hole, inner_lambda, rim_radius,
@@ -149,13 +152,14 @@ def sheet_map(target, radius: float, nu: float, hole, inner_lambda, rim_radius,
     """
     hole_radius = _rim_constant(target, radius, nu, hole, inner_lambda, rim_radius)
     if hole_radius is not None:
-        u_target = ReferenceMap(target, nu, hole_radius ** (1 + nu) / (1 + nu), hole_radius,
-                                None)._u(np.float64(radius))
-        rmap = _bracket(target, float(u_target), max(2.0 * (radius - hole_radius), 1e-300),
+        u_target = float(_target_integral(radius, nu, hole_radius))
+        rmap = _bracket(target, u_target, max(2.0 * (radius - hole_radius), 1e-300),
                         nu=nu, hole=hole_radius, order=order, rtol=rtol)
         rho_max = float(rmap.integral.solve(u_target))
     else:
-        limit = target.rho_limit if math.isfinite(target.rho_limit) else 64.0 * (radius + rim_radius)
+        limit = target.rho_limit
+        if not math.isfinite(limit):
+            limit = 64.0 * (radius + rim_radius)
         rho_max = _first_crossing(target, rim_radius, limit)
         if rho_max is None or rho_max == 0.0:
             raise DesignError(f"rim_radius={rim_radius!r} mm is not reached by the {target.kind} "

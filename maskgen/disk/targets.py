@@ -143,7 +143,10 @@ class SphereCap(TargetBase):
         return math.pi * self.curvature_radius
 
     def polar_angle_rad(self, rho: float) -> float:
-        """Polar angle of the rim seen from the sphere's centre, ``rho/A`` (rad; pi/2 = hemisphere)."""
+        """Polar angle (rad) of the circle at ``rho`` seen from the centre: ``rho/A``.
+
+        ``pi/2`` is a hemisphere, ``pi`` the whole sphere.
+        """
         return float(rho) / self.curvature_radius
 
 
@@ -167,7 +170,8 @@ class TruncatedCone(TargetBase):
     def __post_init__(self) -> None:
         object.__setattr__(self, "inner_radius", _checks.length("inner_radius", self.inner_radius))
         if isinstance(self.sin_alpha, (int, float)) and self.sin_alpha == 0:
-            raise DesignError("sin_alpha=0 must be in (0, 1]; use Cylinder for the alpha -> 0 limit")
+            raise DesignError("sin_alpha=0 must be in (0, 1]; use Cylinder for the alpha -> 0 "
+                              "limit")
         object.__setattr__(self, "sin_alpha", _checks.fraction("sin_alpha", self.sin_alpha))
 
     def psi(self, rho):

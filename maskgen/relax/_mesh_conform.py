@@ -132,66 +132,61 @@ def _edges(faces: np.ndarray, n: int) -> np.ndarray:
     return np.column_stack([code // n, code % n])
 
 
-def smooth(fixed: np.ndarray, subsegments: np.ndarray, free: np.ndarray,
-           domain: Polygon, size_of, iterations: int, method: str = "odt",
-           step: float = 0.2, fscale: float = 1.2) -> np.ndarray:
-    """Smoothing of the free vertices with Delaunay re-triangulation.
+def _guard(fixed: np.ndarray, subsegments: np.ndarray, domain: Polygon):
+    """A test ``allowed(xy (N, 2)) -> (N,) bool`` for free-vertex positions.
 
-    ``method="odt"``: each free vertex moves to the density-weighted mean of the
-    circumcentres of its faces (optimal Delaunay triangulation, Chen & Xu 2004;
-    density ``1/h^2``; faces obtuse at the boundary use their centroid).
-    ``method="spring"``: repulsive bar forces ``max(L0 - L, 0)`` moved by ``step``
-    (Persson & Strang 2004, "distmesh").  A move that would leave the domain or enter
-    a constraint subsegment's diametral disk is refused, so constraint edges stay
+    A position is allowed inside the domain and outside every constraint subsegment's
+    diametral disk (checked against the 6 nearest subsegment midpoints), so moving or
+    inserting free vertices keeps every constraint a Gabriel edge.
+    """
+    a, b = fixed[subsegments[:, 0]], fixed[subsegments[:, 1]]
+    tree = cKDTree((a + b) / 2)
+    radius = np.linalg.norm(b - a, axis=1) / 2 * (1 + 1e-6)
+    k = min(6, len(subsegments))
+
+    def allowed(xy: np.ndarray) -> np.ndarray:
+        if len(xy) == 0:
+            return np.zeros(0, bool)
+        d, idx = tree.query(xy, k=k)
+        d, idx = d.reshape(len(xy), -1), idx.reshape(len(xy), -1)
+        return ~np.any(d < radius[idx], axis=1) & shapely.contains_xy(domain, xy[:, 0], xy[:, 1])
+
+    return allowed
+
+
+def smooth(fixed: np.ndarray, subsegments: np.ndarray, free: np.ndarray,
+           domain: Polygon, size_of, iterations: int) -> np.ndarray:
+    """ODT smoothing of the free vertices, re-triangulating (Delaunay) every iteration.
+
+    Each free vertex moves to the density-weighted mean of the circumcentres of its
+    faces (optimal Delaunay triangulation, Chen & Xu 2004), density ``1 / h^2`` so the
+    grading is kept; faces touching a fixed vertex use their centroid, as their
+    circumcentre may lie outside the domain.  A move that would leave the domain or
+    enter a constraint subsegment's diametral disk is refused, so constraint edges stay
     Gabriel edges.
 
     Returns the moved ``free (N, 2) float64``.
     """
     if iterations <= 0 or len(free) == 0:
         return free
-    a, b = fixed[subsegments[:, 0]], fixed[subsegments[:, 1]]
-    mid_tree = cKDTree((a + b) / 2)
-    radius = np.linalg.norm(b - a, axis=1) / 2 * (1 + 1e-6)
-    k = min(6, len(subsegments))
+    allowed = _guard(fixed, subsegments, domain)
     n_fixed = len(fixed)
     for _ in range(iterations):
         points = np.concatenate([fixed, free])
         n = len(points)
         faces = delaunay_faces(points, domain)
-        if method == "spring":
-            bars = _edges(faces, n)
-            vec = points[bars[:, 0]] - points[bars[:, 1]]
-            length = np.linalg.norm(vec, axis=1)
-            h = size_of(points)
-            target = 0.5 * (h[bars[:, 0]] + h[bars[:, 1]])
-            target *= fscale * np.sqrt(np.sum(length ** 2) / np.sum(target ** 2))
-            force = (np.maximum(target - length, 0) / length)[:, None] * vec
-            total = np.column_stack([
-                np.bincount(bars[:, 0], force[:, c], n) - np.bincount(bars[:, 1], force[:, c], n)
-                for c in range(2)])
-            moved = free + step * total[n_fixed:]
-        else:
-            p = points[faces]
-            centre = _circumcentres(p)
-            centroid = p.mean(axis=1)
-            # faces touching a fixed vertex may have circumcentres outside the domain
-            near_fixed = np.any(faces < n_fixed, axis=1)
-            centre = np.where(near_fixed[:, None], centroid, centre)
-            e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
-            area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
-            h_vertex = size_of(points)
-            w = area / h_vertex[faces].mean(axis=1) ** 2
-            idx = faces.ravel()
-            wsum = np.bincount(idx, np.repeat(w, 3), n)
-            moved = np.column_stack([
-                np.bincount(idx, np.repeat(w * centre[:, c], 3), n) for c in range(2)])
-            moved = moved[n_fixed:] / np.maximum(wsum[n_fixed:], 1e-300)[:, None]
-            moved = np.where(wsum[n_fixed:, None] > 0, moved, free)
-        d, idx = mid_tree.query(moved, k=k)
-        d, idx = d.reshape(len(moved), -1), idx.reshape(len(moved), -1)
-        ok = ~np.any(d < radius[idx], axis=1)
-        ok &= shapely.contains_xy(domain, moved[:, 0], moved[:, 1])
-        free = np.where(ok[:, None], moved, free)
+        p = points[faces]
+        centroid = p.mean(axis=1)
+        centre = np.where(np.any(faces < n_fixed, axis=1)[:, None], centroid, _circumcentres(p))
+        e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+        area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+        w = area / size_of(points)[faces].mean(axis=1) ** 2
+        idx = faces.ravel()
+        wsum = np.bincount(idx, np.repeat(w, 3), n)[n_fixed:]
+        moved = np.column_stack([np.bincount(idx, np.repeat(w * centre[:, c], 3), n)[n_fixed:]
+                                 for c in range(2)])
+        moved = np.where(wsum[:, None] > 0, moved / np.maximum(wsum, 1e-300)[:, None], free)
+        free = np.where(allowed(moved)[:, None], moved, free)
     return free
 
 
@@ -208,10 +203,7 @@ def improve(fixed: np.ndarray, subsegments: np.ndarray, free: np.ndarray,
 
     Returns the new ``free (N', 2) float64``.
     """
-    a, b = fixed[subsegments[:, 0]], fixed[subsegments[:, 1]]
-    mid_tree = cKDTree((a + b) / 2)
-    radius = np.linalg.norm(b - a, axis=1) / 2 * (1 + 1e-6)
-    k = min(6, len(subsegments))
+    allowed = _guard(fixed, subsegments, domain)
     n_fixed = len(fixed)
     for _ in range(rounds):
         points = np.concatenate([fixed, free])
@@ -231,13 +223,9 @@ def improve(fixed: np.ndarray, subsegments: np.ndarray, free: np.ndarray,
         drop = np.unique(np.maximum(i, j)[needle]) - n_fixed
         centre = _circumcentres(p[~needle])
         h = size_of(centre)
-        ok = shapely.contains_xy(domain, centre[:, 0], centre[:, 1])
+        ok = allowed(centre)
         if len(centre):
-            d, idx = mid_tree.query(centre, k=k)
-            d, idx = d.reshape(len(centre), -1), idx.reshape(len(centre), -1)
-            ok &= ~np.any(d < radius[idx], axis=1)
-            d, _ = cKDTree(points).query(centre)
-            ok &= d >= 0.5 * h
+            ok &= cKDTree(points).query(centre)[0] >= 0.5 * h
         centre, h = centre[ok], h[ok]
         if len(centre) > 1:  # candidates crowding each other: keep the first of a pair
             pairs = cKDTree(centre).query_pairs(0.5 * float(h.max()), output_type="ndarray")

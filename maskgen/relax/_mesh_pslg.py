@@ -228,6 +228,13 @@ def resample_edges(vertices: np.ndarray, edges: np.ndarray, size_of,
     return points, np.concatenate(subsegments)
 
 
+def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance ``(N,)`` from points ``p (N, 2)`` to segments ``a -> b (N, 2)``, mm."""
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
+
+
 def feature_sizes(vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:
     """Local feature size at each PSLG vertex, ``(V,) float64`` mm.
 
@@ -249,10 +256,8 @@ def feature_sizes(vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:
                                                                          initial=0.0)))
     apart = (edges[e_idx, 0] != v_idx) & (edges[e_idx, 1] != v_idx)
     v_idx, e_idx = v_idx[apart], e_idx[apart]
-    a, b = vertices[edges[e_idx, 0]], vertices[edges[e_idx, 1]]
-    ab = b - a
-    t = np.clip(np.einsum("ij,ij->i", vertices[v_idx] - a, ab) / np.einsum("ij,ij->i", ab, ab), 0, 1)
-    d = np.linalg.norm(vertices[v_idx] - (a + t[:, None] * ab), axis=1)
+    d = _point_segment_distance(vertices[v_idx], vertices[edges[e_idx, 0]],
+                                vertices[edges[e_idx, 1]])
     np.minimum.at(lfs, v_idx, d)
     return lfs
 
@@ -267,11 +272,9 @@ def _gap_to_other_edges(samples: np.ndarray, owner: np.ndarray, vertices: np.nda
     apart = ((edges[e_idx, 0] != mine[:, 0]) & (edges[e_idx, 0] != mine[:, 1])
              & (edges[e_idx, 1] != mine[:, 0]) & (edges[e_idx, 1] != mine[:, 1]))
     s_idx, e_idx = s_idx[apart], e_idx[apart]
-    a, b = vertices[edges[e_idx, 0]], vertices[edges[e_idx, 1]]
-    ab = b - a
-    t = np.clip(np.einsum("ij,ij->i", samples[s_idx] - a, ab) / np.einsum("ij,ij->i", ab, ab), 0, 1)
     gap = np.full(len(samples), np.inf)
-    np.minimum.at(gap, s_idx, np.linalg.norm(samples[s_idx] - (a + t[:, None] * ab), axis=1))
+    np.minimum.at(gap, s_idx, _point_segment_distance(samples[s_idx], vertices[edges[e_idx, 0]],
+                                                      vertices[edges[e_idx, 1]]))
     return gap
 
 
@@ -311,7 +314,8 @@ def narrow_gaps(vertices: np.ndarray, edges: np.ndarray, size: float,
     dense = np.flatnonzero(narrow_edge < size)
     if len(dense) == 0:
         return np.zeros((0, 2)), np.zeros(0)
-    samples, owner = _edge_samples(vertices, edges[dense], np.maximum(narrow_edge[dense], resolution))
+    samples, owner = _edge_samples(vertices, edges[dense],
+                                   np.maximum(narrow_edge[dense], resolution))
     gap = _gap_to_other_edges(samples, dense[owner], vertices, edges, size)
     keep = gap < size
     return samples[keep], np.maximum(gap[keep], resolution)

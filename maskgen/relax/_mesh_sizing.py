@@ -3,11 +3,16 @@
 The target edge length grows linearly (slope ``grading``) away from refinement
 features and is capped by ``size``::
 
-    h(x) = min(size, r_size + grading * max(d_points(x) - r_radius, 0),
-                     l_size + grading * d_lines(x))
+    h(x) = min(size,
+               min_k [s_k + grading * max(|x - p_k| - r_k, 0)],   points p_k (tips,
+                                                                  small features)
+               l_size + grading * d_lines(x))                     interfaces
 
 so it is ``grading``-Lipschitz: neighbouring elements differ in size by at most a
-factor ``1 + grading``.
+factor ``1 + grading``.  The minimum over points is taken over the 8 nearest points
+(exact when the sizes are equal; the nearest points dominate otherwise), and the line
+distance is to samples every ``l_size / 2`` (error < ``l_size / 4``) -- h only has
+to be right to a few tens of per cent.
 """
 from __future__ import annotations
 
@@ -53,8 +58,8 @@ class SizeFunction:
     def __post_init__(self) -> None:
         pts = np.asarray(self.points, float).reshape(-1, 2)
         shape = (len(pts),)
-        object.__setattr__(self, "point_size", np.broadcast_to(self.point_size, shape).astype(float))
-        object.__setattr__(self, "point_radius", np.broadcast_to(self.point_radius, shape).astype(float))
+        for name in ("point_size", "point_radius"):
+            object.__setattr__(self, name, np.broadcast_to(getattr(self, name), shape).astype(float))
         object.__setattr__(self, "_point_tree", cKDTree(pts) if len(pts) else None)
         lines = np.asarray(self.lines, float).reshape(-1, 2, 2)
         tree = None
@@ -88,7 +93,7 @@ class SizeFunction:
             # points farther than `reach` cannot lower h below size
             k = min(8, len(self.point_size))
             reach = float(np.max(self.point_radius + (self.size - self.point_size) / self.grading))
-            d, i = self._point_tree.query(xy, k=k, distance_upper_bound=reach, workers=-1)
+            d, i = self._point_tree.query(xy, k=k, distance_upper_bound=reach)
             d, i = d.reshape(len(xy), k), i.reshape(len(xy), k)
             found = np.isfinite(d)
             i = np.where(found, i, 0)
@@ -96,7 +101,7 @@ class SizeFunction:
             h = np.minimum(h, np.where(found, grown, np.inf).min(axis=1))
         if self._line_tree is not None:
             reach = (self.size - self.line_size) / self.grading
-            d, _ = self._line_tree.query(xy, distance_upper_bound=reach, workers=-1)
+            d, _ = self._line_tree.query(xy, distance_upper_bound=reach)
             h = np.minimum(h, self.line_size + self.grading * d)
         return h
 

@@ -7,7 +7,8 @@ A pure numpy / scipy / shapely route (no Triangle, no gmsh):
    function (neighbouring regions share the very same vertices);
 2. interior vertices come from patches of hexagonal lattices, one per size band;
 3. constraint edges are recovered by conforming Delaunay splitting (scipy's qhull);
-4. free vertices are spring-smoothed with re-triangulation, constraint vertices held;
+4. free vertices are ODT-smoothed with re-triangulation (constraint vertices held),
+   then skinny faces are repaired by circumcentre insertion / vertex removal;
 5. faces outside the sheet or in its holes are removed by a centroid test; faces
    are counter-clockwise; the lit label comes from the face centroid.
 
@@ -24,7 +25,7 @@ from typing import Sequence
 
 import numpy as np
 import shapely
-from shapely.geometry import MultiPolygon, Point, Polygon
+from shapely.geometry import MultiPolygon, Polygon
 
 from maskgen.errors import GeometryError
 from maskgen.layout import Layout, as_multipolygon
@@ -131,19 +132,22 @@ def mesh_polygon(sheet: Polygon, *, constraints: Sequence = (),
     size = _length("size", size)
     if not (isinstance(grading, (int, float)) and math.isfinite(grading) and 0 < grading <= 10):
         raise GeometryError(f"grading={grading!r} must be a number in (0, 10]")
-    if isinstance(smooth_iterations, bool) or not isinstance(smooth_iterations, (int, np.integer)) \
-            or smooth_iterations < 0:
-        raise GeometryError(f"smooth_iterations={smooth_iterations!r} must be an integer >= 0")
-    points_in = np.asarray(refine_points, dtype=float).reshape(-1, 2) if len(refine_points) else np.zeros((0, 2))
+    for name, value, low in (("smooth_iterations", smooth_iterations, 0),
+                             ("max_vertices", max_vertices, 1)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            raise GeometryError(f"{name}={value!r} must be an integer >= {low}")
+    points_in = (np.asarray(refine_points, dtype=float).reshape(-1, 2) if len(refine_points)
+                 else np.zeros((0, 2)))
     if not np.all(np.isfinite(points_in)):
         raise GeometryError("refine_points must be finite (mm)")
     refine_size = _length("refine_size", size / 4 if refine_size is None else refine_size)
-    refine_radius = _length("refine_radius", refine_size if refine_radius is None else refine_radius,
-                            allow_zero=True)
+    refine_radius = _length("refine_radius", refine_size if refine_radius is None
+                            else refine_radius, allow_zero=True)
     interface_size = _length("interface_size", size if interface_size is None else interface_size)
     x0, y0, x1, y1 = sheet.bounds
     diameter = max(x1 - x0, y1 - y0)
     _too_many(sheet.area / (SQRT3_2 * size ** 2), max_vertices, size, diameter)
+
     rings, lines = gather_segments(sheet, constraints, lit, 1e-9 * diameter)
     resolution = RESOLUTION * diameter
     for name, value, used in (("refine_size", refine_size, len(points_in)),
@@ -152,33 +156,46 @@ def mesh_polygon(sheet: Polygon, *, constraints: Sequence = (),
             raise GeometryError(
                 f"{name}={value:g} mm is below the triangulator's resolution "
                 f"{resolution:.3g} mm ({RESOLUTION:g} of the {diameter:g} mm sheet)")
-    line_length = float(np.linalg.norm(lines[:, 1] - lines[:, 0], axis=1).sum())
-    ring_length = float(np.linalg.norm(rings[:, 1] - rings[:, 0], axis=1).sum())
-    _too_many((line_length + ring_length) / min(size, interface_size), max_vertices, size, diameter)
+    boundary_length = float(np.linalg.norm(np.diff(np.concatenate([rings, lines]), axis=1),
+                                           axis=2).sum())
+    _too_many(boundary_length / min(size, interface_size), max_vertices, size, diameter)
     vertices, edges = node_segments(np.concatenate([rings, lines]), 1e-8 * diameter)
-    # short edges and narrow gaps of the input need elements of their own size
-    lfs = np.maximum(feature_sizes(vertices, edges), resolution)
-    small = lfs < min(size, interface_size)
-    gap_points, gaps = narrow_gaps(vertices, edges, min(size, interface_size), resolution)
-    size_of = SizeFunction(
-        size=size, grading=float(grading),
-        points=np.concatenate([points_in, vertices[small], gap_points]),
-        point_size=np.concatenate([np.full(len(points_in), min(refine_size, size)), lfs[small],
-                                   gaps]),
-        point_radius=np.concatenate([np.full(len(points_in), refine_radius),
-                                     np.zeros(small.sum() + len(gaps))]),
-        lines=lines, line_size=min(interface_size, size))
-    _too_many(estimate_vertices(sheet, size_of, line_length + ring_length), max_vertices,
-              size, diameter)
+    size_of = _size_function(vertices, edges, lines, size=size, grading=float(grading),
+                             points=points_in, point_size=min(refine_size, size),
+                             point_radius=refine_radius, line_size=min(interface_size, size),
+                             resolution=resolution)
+    _too_many(estimate_vertices(sheet, size_of, boundary_length), max_vertices, size, diameter)
+
     fixed, subsegments = resample_edges(vertices, edges, size_of, size_of.minimum)
     is_input = np.arange(len(fixed)) < len(vertices)
     free = interior_points(sheet, size_of, fixed, seed)
     fixed, subsegments, is_input, free, _ = conform(fixed, subsegments, is_input, free, sheet)
-    free = smooth(fixed, subsegments, free, sheet, size_of, int(smooth_iterations))
     if smooth_iterations > 0:
+        free = smooth(fixed, subsegments, free, sheet, size_of, int(smooth_iterations))
         free = improve(fixed, subsegments, free, sheet, size_of)
     fixed, subsegments, is_input, free, faces = conform(fixed, subsegments, is_input, free, sheet)
     return _finish(np.concatenate([fixed, free]), faces, lit)
+
+
+def _size_function(vertices: np.ndarray, edges: np.ndarray, lines: np.ndarray, *,
+                   size: float, grading: float, points: np.ndarray, point_size: float,
+                   point_radius: float, line_size: float, resolution: float) -> SizeFunction:
+    """The size function: user refinement plus the local feature size of the input.
+
+    Short PSLG edges, vertices close to other geometry and narrow gaps between edges
+    get elements of their own size (at least ``resolution`` mm), so thin slots and tiny
+    zig-zag teeth are meshed with well-shaped triangles instead of slivers.
+    """
+    lfs = np.maximum(feature_sizes(vertices, edges), resolution)
+    small = lfs < line_size
+    gap_points, gaps = narrow_gaps(vertices, edges, line_size, resolution)
+    return SizeFunction(
+        size=size, grading=grading,
+        points=np.concatenate([points, vertices[small], gap_points]),
+        point_size=np.concatenate([np.full(len(points), point_size), lfs[small], gaps]),
+        point_radius=np.concatenate([np.full(len(points), point_radius),
+                                     np.zeros(small.sum() + len(gaps))]),
+        lines=lines, line_size=line_size)
 
 
 def _finish(points: np.ndarray, faces: np.ndarray, lit) -> Mesh:
@@ -287,11 +304,14 @@ def mesh_disk(radius: float, *, hole: float = 0.0, size: float,
     Returns
     -------
     Mesh
-        ``region`` is 0 everywhere.
+        ``region`` is 0 everywhere.  Rim vertices lie on the true circles, so the mesh
+        area is that of :func:`disk_polygon` (slightly below ``pi (R^2 - hole^2)``).
     """
     sheet = disk_polygon(radius, hole=hole, size=size)
-    refine = np.zeros((1, 2)) if center_size is not None and sheet.contains(Point(0, 0)) \
-        else np.zeros((0, 2))
+    if center_size is not None and hole > 0:
+        raise GeometryError(f"center_size={center_size!r} refines the centre of a disk; "
+                            f"an annulus (hole={hole!r} mm) has none")
+    refine = np.zeros((1 if center_size is not None else 0, 2))
     return mesh_polygon(sheet, size=size, refine_points=refine,
                         refine_size=center_size, grading=grading,
                         smooth_iterations=smooth_iterations, seed=seed,

@@ -81,7 +81,7 @@ def face_thickness(thickness: float | np.ndarray, n_faces: int) -> np.ndarray:
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
         raise GeometryError(
-            f"thickness[{k}]={t[k]!r} must be a finite length in mm > 0 "
+            f"thickness[{k}]={float(t[k])!r} must be a finite length in mm > 0 "
             f"({int(bad.sum())} bad face value(s))")
     return t.copy()
 
@@ -152,8 +152,8 @@ def _evaluate(lam_par_of_R: Callable, radius: np.ndarray) -> np.ndarray:
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
         raise GeometryError(
-            f"lam_par_of_R({radius[k]:g} mm) = {lam[k]!r}: lambda_par must be finite and > 0 "
-            f"({int(bad.sum())} bad value(s))")
+            f"lam_par_of_R({radius[k]:g} mm) = {float(lam[k])!r}: lambda_par must be finite "
+            f"and > 0 ({int(bad.sum())} bad value(s))")
     return lam
 
 

@@ -238,7 +238,7 @@ def test_meridian_length_is_the_root_of_eq6():
     assert float(cf.sphere_R(rho_max, 7.0)) == pytest.approx(10.0, rel=1e-14)
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=30, deadline=None, derandomize=True)
 @given(a=st.floats(0.5, 50.0), fraction=st.floats(0.02, 0.75))
 def test_sphere_property(a, fraction):
     radius = float(cf.sphere_R(fraction * math.pi * a, a))
@@ -247,7 +247,7 @@ def test_sphere_property(a, fraction):
     assert np.all(np.diff(d.rho_mm) > 0) and d.lambda_par.max() <= 1.0
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=30, deadline=None, derandomize=True)
 @given(ri=st.floats(0.1, 10.0), s=st.floats(1e-6, 1.0), stretch=st.floats(1.05, 5.0),
        nu=st.floats(0.0, 3.0))
 def test_truncated_cone_property_any_nu(ri, s, stretch, nu):

@@ -110,7 +110,7 @@ def test_profile_validation_names_the_offending_rho(rho, psi, message):
         Profile.from_arrays(rho, psi)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(st.lists(st.floats(-1.0, 1.0), min_size=1, max_size=12),
        st.lists(st.floats(0.05, 2.0), min_size=12, max_size=12))
 def test_profile_slope_never_exceeds_one(secants, steps):
@@ -121,8 +121,8 @@ def test_profile_slope_never_exceeds_one(secants, steps):
     rho = np.concatenate([[0.0], np.cumsum(steps)])
     try:
         profile = Profile.from_arrays(rho, psi)
-    except DesignError as exc:
-        assert "turns too sharply" in str(exc)
+    except DesignError as exc:  # a kink, or a dip below the axis next to psi = 0
+        assert "turns too sharply" in str(exc) or "dips to" in str(exc)
         assume(False)
     dense = np.linspace(0, rho[-1], 4001)
     assert np.abs(profile._slope(dense)).max() <= 1 + 1e-12
@@ -202,3 +202,23 @@ def test_annulus_profile_designs_with_the_inner_rim_fixed(tmp_path):
     assert d.hole == 1.0 and d.lambda_par[0] == pytest.approx(1.0, rel=1e-15)
     truncated = design(TruncatedCone(1.0, 0.3), 3.0)
     np.testing.assert_allclose(d.lambda_par, truncated.lambda_par, rtol=1e-12)
+
+
+def test_closed_profile_pole_and_uniform_cone():
+    rho = np.linspace(0, 5, 30)
+    d = design(Profile.from_arrays(rho, 0.6 * rho), 3.0)
+    np.testing.assert_allclose(d.lambda_par, 0.6 ** (2 / 3), rtol=1e-14)  # psi'(0)^(1/(1+nu))
+
+
+def test_sampled_sphere_profile_converges_at_second_order():
+    """The meridian's polyline arclength is O(h^2) short of the arc: so is lambda_par."""
+    a, radius = 7.0, 9.0
+    exact = design(SphereCap(a), radius, n=201, lam_min=0.1)
+    counts = np.array([50, 100, 200, 400])
+    errors = []
+    for count in counts:
+        u = np.linspace(0, 0.8 * math.pi, count)
+        profile = Profile.from_meridian(a * np.sin(u), a * (1 - np.cos(u)))
+        errors.append(np.abs(design(profile, radius, n=201, lam_min=0.1).lambda_par - exact.lambda_par).max())
+    rate = np.polyfit(np.log(counts), np.log(errors), 1)[0]
+    assert -2.3 < rate < -1.7

@@ -6,9 +6,10 @@ import math
 import numpy as np
 import pytest
 import shapely
+from hypothesis import HealthCheck, given, settings, strategies as st
 from shapely.geometry import LineString, MultiLineString, Polygon, box
 
-from maskgen.errors import GeometryError
+from maskgen.errors import GeometryError, MaskgenError
 from maskgen.layout import Layout
 from maskgen.patterns import anticone, array, bistrip, cone, snap
 from maskgen.relax.mesh import MAX_VERTICES, disk_polygon, mesh_disk, mesh_layout, mesh_polygon
@@ -151,6 +152,29 @@ def test_far_field_edges_match_size_and_same_seed_same_mesh():
     assert mesh.min_angle_deg >= 25
 
 
+@settings(max_examples=15, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(lam=st.floats(0.5, 0.99), nu=st.floats(0.25, 2.5),
+       kind=st.sampled_from(["cone", "anticone", "array", "zigzag", "straight"]),
+       divisions=st.floats(2.5, 10.0), n=st.integers(1, 4))
+def test_property_any_material_any_size_conforms(lam, nu, kind, divisions, n):
+    builders = {"cone": lambda: cone(lam_par=lam, nu=nu),
+                "anticone": lambda: anticone(lam_par=lam, nu=nu),
+                "array": lambda: array(lam_par=lam, nu=nu, nx=n, ny=max(1, n - 1)),
+                "zigzag": lambda: bistrip(lam_par=lam, nu=nu, teeth=n),
+                "straight": lambda: bistrip(lam_par=lam, nu=nu, join="straight")}
+    try:
+        layout = builders[kind]()
+    except MaskgenError:      # a material the pattern itself refuses
+        return
+    mesh = mesh_layout(layout, size=layout.size_mm / divisions)
+    assert_valid(mesh, layout.sheet.area)
+    np.testing.assert_allclose(covered_fraction(mesh, layout.interfaces()), 1.0, atol=1e-9)
+    assert straddling_faces(mesh, layout.lit) == 0
+    # the mesh cannot beat the input's own smallest angle (theta ~ 9 deg at nu = 2.5)
+    assert mesh.min_angle_deg >= 10.0
+
+
 # -- refinement --------------------------------------------------------------------------
 def _edge_lengths_by_distance(mesh: Mesh, point) -> tuple[np.ndarray, np.ndarray]:
     e = mesh_edges(mesh)
@@ -280,6 +304,8 @@ def test_other_entry_points_validate():
         mesh_disk(5.0, hole=5.0, size=1.0)
     with pytest.raises(GeometryError, match="radius=0"):
         mesh_disk(0, size=1.0)
+    with pytest.raises(GeometryError, match="center_size=0.1"):
+        mesh_disk(5.0, hole=1.0, size=1.0, center_size=0.1)
     with pytest.raises(GeometryError, match="layout"):
         mesh_layout("cone", size=1.0)
     with pytest.raises(GeometryError, match=f"limit max_vertices={MAX_VERTICES}"):

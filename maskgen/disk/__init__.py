@@ -6,6 +6,7 @@ section 4, paper eqs 2-14).  Modules, bottom up:
 
 * :mod:`~maskgen.disk.targets` -- the surfaces ``psi(rho)`` (cone, sphere cap,
   truncated cone, cylinder, constant negative K, a CSV profile);
+* :mod:`~maskgen.disk.reference` -- ``R(rho)`` of eq. 6 and the meridian length of a sheet;
 * :mod:`~maskgen.disk.inverse` -- :func:`design`: ``lambda_par(R)`` for a target (eqs 6-7);
 * :mod:`~maskgen.disk.forward` -- :func:`forward_shape`: the shape a ``lambda_par(R)`` makes;
 * :mod:`~maskgen.disk.feasibility` -- range and embedding checks with the radii named;

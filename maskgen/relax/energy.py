@@ -18,20 +18,16 @@ radius r has bending energy density ``(t^3/24)(alpha + 2 beta)/r^2``.
 
 Discretisation.  Positions are per vertex (no extra unknowns).  Stretching is exact
 per linear triangle: ``a = F^T F`` and ``abar_e = E^T abar E`` in the reference edge
-basis ``E = [p1 - p0, p2 - p0]``.  Bending uses the per-face second fundamental form
-of a linear (Crouzeix-Raviart) interpolation of mid-edge normals, as in Grinspun et
-al., "Computing discrete shape operators on general meshes" (Eurographics 2006) and
-libshell's mid-edge formulations: in the edge basis
-
-    b = 2 [[c0 + c1, c0], [c0, c0 + c2]],   c_i = hbar_i * w_i * theta_i,
-
-with ``theta_i`` the dihedral angle at the edge opposite vertex ``i`` (Grinspun et
-al., "Discrete shells", SCA 2003), ``hbar_i`` the target height of the face over that
-edge and ``w_i = hbar_i / (hbar_i + hbar_i')`` the share of the hinge rotation that
-falls on this face (1/2 on symmetric pairs, libshell's mid-edge *average*).  The
-linearised ``c_i`` (heights from the target metric, angle instead of
-``sin``) make ``W_bend`` a fixed quadratic form in the three angles of each face.  A
-free (boundary) edge has no hinge: ``theta = 0`` there.
+basis ``E = [p1 - p0, p2 - p0]``, ``F = [x1 - x0, x2 - x0]``; ``tr`` of
+``abar_e^-1 a_e`` equals the Cartesian trace.  Bending is a hinge construction: each
+face's ``b`` is a fixed linear combination of the dihedral angles of its three edges
+(Grinspun et al., "Discrete shells", SCA 2003, for the hinge; Tamstorf & Grinspun
+2013 for its derivatives), so the bending energy of a face is a constant quadratic
+form in three angles.  The default combination (``BendingModel.QUADRATIC``, see
+``_bending.py``) reproduces the angles of any quadratic surface and so converges on
+irregular meshes; ``BendingModel.MIDEDGE_AVERAGE`` is libshell's mid-edge average
+(Grinspun et al. 2006), consistent only on structured meshes.  A free (boundary) edge
+has no hinge.
 """
 from __future__ import annotations
 
@@ -150,6 +146,8 @@ class ShellEnergy:
     alpha, beta : float
         Lame-like constants in units of the shear modulus mu (defaults: incompressible,
         ``alpha = 2``, ``beta = 1``); energies come out in mu * mm^3.
+    bending : BendingModel
+        Discrete second fundamental form (default ``QUADRATIC``).
 
     Raises
     ------
@@ -199,11 +197,12 @@ class ShellEnergy:
         topo = self.topology
 
         def block_keys(vertices: np.ndarray) -> np.ndarray:
-            dof = (3 * vertices[:, :, None] + np.arange(3)).reshape(len(vertices), -1)
+            dof = (3 * vertices[:, :, None] + np.arange(3)).reshape(len(vertices), 3 * vertices.shape[1])
             return (dof[:, :, None] * n + dof[:, None, :]).ravel()
 
         face_keys = block_keys(topo.stencil)
-        keys = np.unique(face_keys)
+        keys = np.sort(face_keys)            # np.unique's hashing is slower here
+        keys = keys[np.r_[True, keys[1:] != keys[:-1]]]
         self._indices = (keys % n).astype(np.int32)
         self._indptr = np.zeros(n + 1, np.int64)
         np.cumsum(np.bincount(keys // n, minlength=n), out=self._indptr[1:])

@@ -1,8 +1,10 @@
-"""Small meshes and metrics built directly (the relaxer's mesher is tested elsewhere)."""
+"""Small meshes, metrics and shape measures for the energy and solver tests.
+
+Built directly, independent of the relaxer's own mesher and metric field.
+"""
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from scipy.spatial import Delaunay
 
 from maskgen.relax.types import Mesh, MetricField
@@ -74,6 +76,19 @@ def cone_isometry(mesh: Mesh, lam_par: float, nu: float = 0.5) -> np.ndarray:
                             -lam_par ** (-nu) * r * cos_alpha])
 
 
-@pytest.fixture
-def rng():
-    return np.random.default_rng(12345)
+def cone_semi_angle_deg(mesh: Mesh, x: np.ndarray, lo: float = 0.3, hi: float = 0.8) -> float:
+    """Fitted semi-angle of a cone, deg, from face normals on lo < R/R_out < hi.
+
+    On a cone every normal makes the same angle with the axis, ``|n . axis| =
+    sin(alpha)``: the axis is the direction in which the normals vary least.
+    """
+    c = mesh.centroids()
+    r = np.hypot(*c.T) / np.hypot(*mesh.points.T).max()
+    p = x[mesh.faces][(r > lo) & (r < hi)]
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    w = np.linalg.norm(n, axis=1)
+    n /= w[:, None]
+    mean = (w[:, None] * n).sum(0) / w.sum()
+    cov = ((n - mean).T * w) @ (n - mean) / w.sum()
+    axis = np.linalg.eigh(cov)[1][:, 0]
+    return float(np.degrees(np.arcsin(abs(np.sum(w * (n @ axis)) / w.sum()))))

@@ -20,12 +20,24 @@ SCENES = {
 }
 
 
+DISKS = {
+    "disk-sphere": ["disk", "sphere", "--radius", "10", "--curvature-radius", "7"],
+    "disk-negative-k": ["disk", "negative-k", "--radius", "10", "--hole", "5",
+                        "--curvature-radius", "5.976"],
+}
+
+
 def main() -> None:
     IMG.mkdir(parents=True, exist_ok=True)
     for name, args in SCENES.items():
         out = IMG / f"{name}.png"
         subprocess.run([sys.executable, "-m", "maskgen", *args, "--dpi", "300", "--margin", "6",
                         "--out", str(out), "--force"], check=True)
+    for name, args in DISKS.items():
+        out = IMG / f"{name}.png"
+        subprocess.run([sys.executable, "-m", "maskgen", *args, "--calibration", "demo", "--dpi", "200",
+                        "--out", str(out), "--plot", str(IMG / f"{name}-plot.png"), "--force"],
+                       check=True)
 
 
 if __name__ == "__main__":

@@ -9,8 +9,8 @@ a constant quadratic form ``K (3, 3)`` in those angles.  Two constructions:
     ``z = 1/2 u^T b u`` over the face's six-vertex stencil reproduces, to first order,
     the three dihedral angles (measured in the face's target metric).  Exact for
     quadratic surfaces on any triangulation, so it converges under refinement on
-    irregular meshes too; it is the linearised form of MorphoShell's six-node
-    quadratic patch (Duffy & Biggins), written through hinge angles.  A face with a
+    irregular meshes too (the idea of MorphoShell's six-node quadratic patch fit,
+    Duffy & Biggins, expressed through hinge angles).  A face with a
     free (boundary) edge has fewer than three angles: ``b`` is then the one of least
     bending energy that matches the angles it has (the free edge may rotate).
 ``MIDEDGE_AVERAGE``
@@ -68,7 +68,7 @@ def _sqrtm_spd(a: np.ndarray) -> np.ndarray:
 
 
 def _gradient_2d(u: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """Gradient (..., 2) of the linear interpolant of ``z (..., 3)`` on triangles ``u (..., 3, 2)``."""
+    """Gradient (..., 2) of the linear interpolant of ``z (..., 3)`` on ``u (..., 3, 2)``."""
     e1, e2 = u[..., 1, :] - u[..., 0, :], u[..., 2, :] - u[..., 0, :]
     dz1, dz2 = z[..., 1] - z[..., 0], z[..., 2] - z[..., 0]
     det = e1[..., 0] * e2[..., 1] - e1[..., 1] * e2[..., 0]
@@ -125,7 +125,6 @@ def quadratic_form(points: np.ndarray, faces: np.ndarray, abar: np.ndarray,
     ell = angle_map(points, abar, topo)
     # Least-energy b matching the known angles: K = (L S^-1 L^T)^-1 on the inner slots.
     m = np.einsum("fia,fab,fjb->fij", ell, np.linalg.inv(s), ell)
-    # Free edges carry no angle: their rows and columns are exactly zero.
     # Free edges carry no angle: a placeholder diagonal (the face's mean) keeps the
     # matrix invertible, and their rows and columns are zeroed afterwards.
     diag = np.einsum("fii->fi", m)

@@ -181,7 +181,8 @@ def dihedral_derivatives(xh: np.ndarray, hessian: bool = True):
         # d g_apex / d x_l = -(dn/dx_l) / h + n (dh/dx_l)^T / h^2, with dn/dx_l = -m_l n^T / h_l
         dg = (n[:, None, :, None] * grad_h[:, :, None, :]) / (h ** 2)[:, None, None, None]
         for local, vertex in enumerate(verts):
-            dg[:, vertex] += (m[:, local, :, None] * n[:, None, :]) / (h * hl[:, local])[:, None, None]
+            dg[:, vertex] += ((m[:, local, :, None] * n[:, None, :])
+                              / (h * hl[:, local])[:, None, None])
         # grad_k = coeff_k g_apex  ->  H_kl = coeff_k dg_l + g_apex (d coeff_k / d x_l)^T
         hess += np.einsum("ek,elij->ekilj", coeff, dg)
         outer = g_apex[:, None, :, None] * grad_s[:, :, None, :]   # (E, l, i, j)

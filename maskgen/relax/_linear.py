@@ -9,8 +9,6 @@ again.  A fresh factorisation in symmetric mode with diagonal pivots is an
 """
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
@@ -30,8 +28,10 @@ class NewtonLinearSolver:
     cg_rtol : float
         Relative residual at which a CG solve is accepted (inexact Newton).
     cg_maxiter : int
-        CG iterations before giving up and factorising; also capped at the number
-        that costs as much as one factorisation (both are timed).
+        CG iterations before giving up and factorising.  One iteration (two
+        triangular solves and a product) costs about 1/30 of a factorisation on
+        meshes of 500-5,000 vertices (measured), hence the default; a count, not a
+        timer, so that runs are reproducible.
     """
 
     def __init__(self, n: int, pinned: np.ndarray, *, reuse: bool = True,
@@ -42,8 +42,6 @@ class NewtonLinearSolver:
         self._lu = None
         self.factorisations = 0
         self.cg_iterations = 0
-        self._factor_s = np.inf         # wall time of the last factorisation
-        self._iteration_s = 0.0         # wall time of one CG iteration (running mean)
 
     def _masks(self, h: sp.csr_matrix):
         key = (h.nnz, hash(h.indptr.tobytes()))
@@ -74,11 +72,7 @@ class NewtonLinearSolver:
         d = z.copy()
         rz = r @ z
         target = self.cg_rtol * np.linalg.norm(rhs)
-        budget = self.cg_maxiter
-        if self._iteration_s > 0:
-            budget = int(np.clip(self._factor_s / self._iteration_s, 2, self.cg_maxiter))
-        start = time.perf_counter()
-        for k in range(1, budget + 1):
+        for k in range(1, self.cg_maxiter + 1):
             md = mat @ d
             curvature = d @ md
             if not curvature > 0:
@@ -88,14 +82,12 @@ class NewtonLinearSolver:
             r -= step * md
             if np.linalg.norm(r) <= target:
                 self.cg_iterations += k
-                self._iteration_s = (time.perf_counter() - start) / k
-                if k > budget // 2:     # drifting away from the factorised matrix
+                if k > self.cg_maxiter // 2:    # drifting away from the factorised matrix
                     self._lu = None
                 return x
             z = self._lu.solve(r)
             rz, rz_old = r @ z, rz
             d = z + (rz / rz_old) * d
-        self._iteration_s = (time.perf_counter() - start) / budget
         return None
 
     def solve(self, h, rhs: np.ndarray, shift: float = 0.0):
@@ -112,7 +104,6 @@ class NewtonLinearSolver:
             if p is not None:
                 p[self.pinned] = 0.0
                 return p, True
-        start = time.perf_counter()
         try:
             lu = sla.splu(mat.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                           options=dict(SymmetricMode=True))
@@ -120,7 +111,6 @@ class NewtonLinearSolver:
             self._lu = None
             return None, False
         self.factorisations += 1
-        self._factor_s = time.perf_counter() - start
         definite = bool(np.all(lu.perm_r == lu.perm_c) and np.all(lu.U.diagonal() > 0))
         self._lu = lu if definite else None
         p = lu.solve(rhs)

@@ -114,7 +114,8 @@ def _stretch_terms(xf: np.ndarray, g: np.ndarray, k: np.ndarray, alpha: float,
     if order == 0:
         return energy, None, None
     c = 4 * k                                                                # = A t / 2
-    stress = c[:, None, None] * (alpha * tr_m[:, None, None] * g + 2 * beta * (np.matmul(ga, g) - g))
+    stress = c[:, None, None] * (alpha * tr_m[:, None, None] * g
+                                 + 2 * beta * (np.matmul(ga, g) - g))
     grad = np.einsum("fka,ia->fik", np.matmul(fm, stress), _D)
     if order == 1:
         return energy, grad, None
@@ -197,7 +198,8 @@ class ShellEnergy:
         topo = self.topology
 
         def block_keys(vertices: np.ndarray) -> np.ndarray:
-            dof = (3 * vertices[:, :, None] + np.arange(3)).reshape(len(vertices), 3 * vertices.shape[1])
+            dof = 3 * vertices[:, :, None] + np.arange(3)
+            dof = dof.reshape(len(vertices), 3 * vertices.shape[1])
             return (dof[:, :, None] * n + dof[:, None, :]).ravel()
 
         face_keys = block_keys(topo.stencil)

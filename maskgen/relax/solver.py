@@ -1,7 +1,8 @@
 """Newton relaxation of a :class:`~maskgen.relax.energy.ShellEnergy` to a minimum.
 
-Each iteration solves ``H p = -g`` on the free degrees of freedom with a sparse
-direct factorisation, then backtracks along ``p`` (Armijo).  ``H`` is, by policy:
+Each iteration solves ``H p = -g`` on the free degrees of freedom (SuperLU, whose
+last factorisation then preconditions CG for the next steps, see ``_linear.py``),
+then backtracks along ``p`` (Armijo).  ``H`` is, by policy:
 
 - the Hessian with every element block projected to positive semi-definite
   (``CLAMP``): always a descent direction, robust far from the minimum, but only
@@ -97,6 +98,8 @@ class RelaxResult:
         ``grad_norm / energy.force_scale`` (what ``tol`` bounds).
     wall_time_s : float
         Seconds.
+    factorisations : int
+        Sparse factorisations done (the rest of the steps were preconditioned CG).
     history : RelaxHistory
     """
 
@@ -111,6 +114,7 @@ class RelaxResult:
     grad_norm: float
     grad_rel: float
     wall_time_s: float
+    factorisations: int
     history: RelaxHistory
 
 
@@ -137,7 +141,7 @@ def pinned_dofs(x: np.ndarray, points: np.ndarray) -> np.ndarray:
 def relax(energy: ShellEnergy, x0: np.ndarray, *, tol: float = 1e-8, max_iter: int = 500,
           callback: Optional[Callable[[int, float, float], Optional[bool]]] = None,
           seed: int = 0, perturb: float = 1e-4,
-          policy: HessianPolicy = HessianPolicy.SWITCH, switch_ratio: float = 1e-3,
+          policy: HessianPolicy = HessianPolicy.SWITCH, switch_ratio: float = 1e-1,
           ftol: float = 1e-13, max_backtracks: int = 40,
           reuse_factorisation: bool = True) -> RelaxResult:
     """Minimise ``energy`` from ``x0 (N, 3)`` mm by damped Newton.
@@ -313,4 +317,5 @@ def relax(energy: ShellEnergy, x0: np.ndarray, *, tol: float = 1e-8, max_iter: i
                        message=message, nit=nit, energy=parts.total,
                        stretch_energy=parts.stretch, bend_energy=parts.bend,
                        grad_norm=norms[-1], grad_rel=norms[-1] / force,
-                       wall_time_s=time.perf_counter() - t_start, history=history)
+                       wall_time_s=time.perf_counter() - t_start,
+                       factorisations=linear.factorisations, history=history)

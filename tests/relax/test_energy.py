@@ -245,3 +245,24 @@ def test_invalid_meshes_and_materials_are_refused():
                faces=[[0, 1, 2], [0, 2, 3], [1, 0, 4], [0, 1, 3]])
     with pytest.raises(GeometryError):
         ShellEnergy(fan, identity_metric(fan, 0.1))
+
+
+def test_angle_map_predicts_the_dihedral_angles_of_a_shallow_quadratic_surface(rng):
+    """theta_i = L[i] . b to first order, in each face's own target metric."""
+    from maskgen.relax import _bending, _hinge
+    mesh = disk_mesh(4)
+    metric = azimuthal_metric(mesh, 0.7, 0.1)
+    energy = ShellEnergy(mesh, metric)
+    topo = energy.topology
+    ell = _bending.angle_map(mesh.points, metric.abar, topo)
+    b = np.array([0.3, -0.2, 0.5])
+    u = mesh.points
+    z = 0.5 * (b[0] * u[:, 0] ** 2 + 2 * b[1] * u[:, 0] * u[:, 1] + b[2] * u[:, 1] ** 2)
+    eps = 1e-5
+    for f in rng.choice(mesh.n_faces, 8, replace=False):
+        p = _bending._sqrtm_spd(metric.abar[f:f + 1])[0]
+        x = np.column_stack([u @ p.T, eps * z])            # first fundamental form abar_f
+        theta = _hinge.dihedral_angle(x[topo.hinges])
+        inner = topo.face_hinge[f] >= 0
+        np.testing.assert_allclose(ell[f][inner] @ b * eps,
+                                   theta[topo.face_hinge[f][inner]], rtol=1e-6, atol=1e-15)

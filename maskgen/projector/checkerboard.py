@@ -1,0 +1,222 @@
+"""Checkerboards: the frame to project, and finding a board (and its orientation) in a photo.
+
+A board has ``nx x ny`` inner corners and ``(nx + 1) x (ny + 1)`` squares; square
+``(row q, col p)`` is black iff ``p + q`` is even, so the top-left square is black.
+With ``nx + ny`` odd (one even, one odd: 9 x 6 by default) the two ends of the board
+differ in colour, which fixes its orientation up to a mirror image; the mirror image
+is fixed by the expected handedness of the view (``mirrored``).
+
+Coordinates of a board's own frame: x right along a corner row, y down, origin at the
+outer top-left corner; inner corner ``(a, b)`` (row a, column b) sits at
+``((b + 1) s, (a + 1) s)``.  Camera pixels follow the raster convention of
+:mod:`maskgen.render._raster` (pixel ``(r, c)`` covers ``[c, c+1) x [r, r+1)``):
+OpenCV's corner positions (pixel centres at integers) are shifted by +1/2.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from maskgen.errors import GeometryError
+from maskgen.projector.geometry import apply_homography, fit_exact
+from maskgen.projector.pixels import ProjectorGrid
+
+
+class PatternNotFoundError(GeometryError):
+    """No checkerboard of the expected size was found in a photo."""
+
+
+@dataclass(frozen=True)
+class Checkerboard:
+    """A board of ``nx x ny`` inner corners, squares of side ``square``, top-left at (x0, y0).
+
+    Units are those of the frame it lives in (projector-plane px, or mm for a printed
+    target).
+    """
+
+    nx: int = 9
+    ny: int = 6
+    square: float = 1.0
+    x0: float = 0.0
+    y0: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("nx", "ny"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not 3 <= v <= 100:
+                raise GeometryError(f"corners: {name}={v!r} must be an integer in [3, 100]")
+        if (self.nx + self.ny) % 2 == 0:
+            raise GeometryError(f"corners {self.nx}x{self.ny}: use one even and one odd count "
+                                "(e.g. 9x6) so the board's orientation can be told")
+        if not (math.isfinite(self.square) and self.square > 0):
+            raise GeometryError(f"square={self.square!r} must be > 0")
+
+    @property
+    def pattern_size(self) -> tuple[int, int]:
+        """``(nx, ny)`` as OpenCV takes it (points per row, rows)."""
+        return self.nx, self.ny
+
+    @property
+    def size(self) -> tuple[float, float]:
+        return (self.nx + 1) * self.square, (self.ny + 1) * self.square
+
+    def corners(self) -> np.ndarray:
+        """Inner corners ``(ny * nx, 2) float64``, row by row (OpenCV's order)."""
+        a, b = np.mgrid[0:self.ny, 0:self.nx]
+        return np.column_stack([self.x0 + (b.ravel() + 1) * self.square,
+                                self.y0 + (a.ravel() + 1) * self.square])
+
+    def squares(self) -> tuple[np.ndarray, np.ndarray]:
+        """Square centres ``(S, 2)`` and whether each is black ``(S,) bool``."""
+        q, p = np.mgrid[0:self.ny + 1, 0:self.nx + 1]
+        centres = np.column_stack([self.x0 + (p.ravel() + 0.5) * self.square,
+                                   self.y0 + (q.ravel() + 0.5) * self.square])
+        return centres, ((p + q).ravel() % 2 == 0)
+
+    def is_black(self, xy: np.ndarray) -> np.ndarray:
+        """Whether frame points ``(..., 2)`` fall on black squares (outside: False, white)."""
+        xy = np.asarray(xy, dtype=float)
+        p = np.floor((xy[..., 0] - self.x0) / self.square)
+        q = np.floor((xy[..., 1] - self.y0) / self.square)
+        inside = (p >= 0) & (p <= self.nx) & (q >= 0) & (q <= self.ny)
+        return inside & ((p + q) % 2 == 0)
+
+    def describe(self) -> dict:
+        return {"nx": self.nx, "ny": self.ny, "square": self.square, "x0": self.x0, "y0": self.y0}
+
+
+def projector_board(grid: ProjectorGrid, nx: int = 9, ny: int = 6,
+                    square_px: float | None = None) -> Checkerboard:
+    """A board centred in the projector field, in plane px, with a white margin around it.
+
+    ``square_px`` (column pitches) defaults to the largest whole number that leaves
+    one square of margin on every side.
+
+    Raises
+    ------
+    GeometryError
+        If the board with its margin does not fit in the field.
+    """
+    fx0, fy0, fx1, fy1 = grid.field_box
+    w, h = fx1 - fx0, fy1 - fy0
+    if square_px is None:
+        square_px = float(math.floor(min(w / (nx + 3), h / (ny + 3))))
+    board = Checkerboard(nx, ny, float(square_px))
+    bw, bh = board.size
+    if bw + 2 * square_px > w + 1e-9 or bh + 2 * square_px > h + 1e-9 or square_px < 4:
+        raise GeometryError(f"a {nx}x{ny} board of {square_px:g} px squares (plus one square of "
+                            f"margin) does not fit the {w:g} x {h:g} px field, or its squares are "
+                            "below 4 px")
+    # Edges must fall between mirror centres: diamond rows alternate centres on whole
+    # and half columns (and rows sit on whole and half Y), so a quarter offset puts every
+    # edge where the mirrors' mean boundary is -- no bias in the detected corners.
+    quarter = 0.25 if grid.diamond else 0.0
+    x0 = math.floor(fx0 + (w - bw) / 2) + quarter
+    y0 = math.floor(fy0 + (h - bh) / 2) + quarter
+    return Checkerboard(nx, ny, float(square_px), float(x0), float(y0))
+
+
+def board_frame(grid: ProjectorGrid, board: Checkerboard) -> np.ndarray:
+    """The native frame to project: ``(H, W) uint8``, 255 lit (white), 0 black squares.
+
+    Each mirror takes the colour at its centre.
+    """
+    out = np.empty(grid.shape, dtype=np.uint8)
+    for r0, r1 in grid.row_bands(256):
+        out[r0:r1] = np.where(board.is_black(grid.mirror_centres(r0, r1)), 0, 255)
+    return out
+
+
+def _grey(photo: np.ndarray) -> np.ndarray:
+    img = np.asarray(photo)
+    if img.ndim == 3:
+        img = cv2.cvtColor(img[..., :3].astype(np.uint8), cv2.COLOR_RGB2GRAY)
+    if img.dtype != np.uint8:
+        lo, hi = float(np.min(img)), float(np.max(img))
+        img = np.zeros(img.shape, np.uint8) if hi <= lo else \
+            np.clip((img - lo) / (hi - lo) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+    return np.ascontiguousarray(img)
+
+
+def detect_corners(photo: np.ndarray, nx: int, ny: int, source: str = "photo") -> np.ndarray:
+    """Inner corners of an ``nx x ny`` board in a photo, ``(ny * nx, 2)`` camera px.
+
+    ``findChessboardCornersSB`` first (sub-pixel by construction); if it fails, the
+    classic detector refined by ``cornerSubPix``.  Order: OpenCV's (row by row, from
+    whichever end it picked; see :func:`orient_corners`).
+
+    Raises
+    ------
+    PatternNotFoundError
+        If neither detector finds the board.
+    """
+    img = _grey(photo)
+    flags = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY
+    found, corners = cv2.findChessboardCornersSB(img, (nx, ny), flags=flags)
+    if not found:
+        found, corners = cv2.findChessboardCorners(
+            img, (nx, ny), flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
+        if found:
+            criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 1e-3)
+            corners = cv2.cornerSubPix(img, corners, (5, 5), (-1, -1), criteria)
+    if not found or corners is None:
+        raise PatternNotFoundError(f"{source}: no {nx}x{ny} checkerboard (inner corners) found in "
+                                   f"the {img.shape[1]} x {img.shape[0]} px image; check the corner "
+                                   "count, focus and exposure")
+    return corners.reshape(-1, 2).astype(np.float64) + 0.5
+
+
+def _bilinear(img: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    mx = (xy[:, 0] - 0.5).astype(np.float32).reshape(1, -1)
+    my = (xy[:, 1] - 0.5).astype(np.float32).reshape(1, -1)
+    return cv2.remap(img.astype(np.float32), mx, my, cv2.INTER_LINEAR,
+                     borderMode=cv2.BORDER_REPLICATE).ravel()
+
+
+def orient_corners(corners: np.ndarray, board: Checkerboard, photo: np.ndarray, *,
+                   mirrored: bool = False, source: str = "photo") -> tuple[np.ndarray, np.ndarray]:
+    """Reorder detected corners to match ``board.corners()``.
+
+    Of the four orderings a detector may return (as is, rotated by 180 degrees, either
+    axis reversed), keep the two with the expected handedness (the board frame and
+    the camera both have y down; ``mirrored`` expects a mirror image) and pick the one
+    whose predicted black squares are darker in the photo.
+
+    Returns
+    -------
+    corners : (N, 2) float64
+        Camera px, in ``board.corners()`` order.
+    board_to_camera : (3, 3) float64
+        Least-squares homography from the board frame to camera px.
+
+    Raises
+    ------
+    GeometryError
+        If the squares' colours do not tell the orientation apart.
+    """
+    grid = np.asarray(corners, float).reshape(board.ny, board.nx, 2)
+    ideal = board.corners()
+    centres, black = board.squares()
+    img = _grey(photo).astype(np.float32)
+    cx, cy = ideal.mean(axis=0)
+    best, best_score = None, -np.inf
+    for cand in (grid, grid[::-1, ::-1], grid[::-1, :], grid[:, ::-1]):
+        pts = cand.reshape(-1, 2)
+        m = fit_exact(ideal, pts)
+        probe = apply_homography(m, np.array([[cx, cy], [cx + 1, cy], [cx, cy + 1]]))
+        d1, d2 = probe[1] - probe[0], probe[2] - probe[0]
+        proper = d1[0] * d2[1] - d1[1] * d2[0] > 0
+        if proper == mirrored:
+            continue
+        values = _bilinear(img, apply_homography(m, centres))
+        score = float(values[~black].mean() - values[black].mean())
+        if score > best_score:
+            best, best_score = (pts, m), score
+    spread = float(img.std()) or 1.0
+    if best is None or best_score < 0.1 * spread:
+        raise GeometryError(f"{source}: the checkerboard's orientation cannot be told from its "
+                            "square colours (is the view mirrored? try --mirrored)")
+    return best

@@ -1,0 +1,245 @@
+"""Geometric calibration: where each projector pixel lands on the sample, from a camera.
+
+How the three planes are related::
+
+      camera px  <--- H_cam (3x3) ---  sample mm  --- H (3x3) --->  projector plane px
+         ^                                ^                              |
+         |  photo of a printed target     |  the sheet lies here         | frame shown
+         |  (known square size, lying     |  (design coordinates,        v
+         |  in the sample plane), or a    |   mm, y up)             checkerboard frame
+         |  known camera scale            |                          (known corners in px)
+         +---- photo of the projected checkerboard: corners in camera px -----+
+
+1. ``H_cam`` (sample mm -> camera px) comes from a photo of a *printed* checkerboard of
+   known square size lying where the sheet will lie (its corner grid's centre is the
+   sample origin, x along its corner rows away from the black corner square, y up), or
+   from a known camera scale (``--camera-mm-per-px``: origin at the image centre).
+2. The projector shows the checkerboard frame (:func:`~maskgen.projector.checkerboard.
+   board_frame`); the camera, not moved, photographs it.  Each detected corner is a
+   pair: ``H_cam^-1(corner in camera px)`` in mm <-> its known projector-plane px.
+3. User point pairs (sample mm <-> projector px, e.g. a lit mirror measured on a stage)
+   can replace or add to 2.
+4. ``H`` is fitted to all pairs with RANSAC (:func:`~maskgen.projector.geometry.
+   fit_homography`); the reprojection error is reported in px and in um.
+
+Lens distortion is not modelled: undistort the photos first if the camera has any.
+The camera homography is kept in the calibration so flat-field photos (same camera
+pose) can be mapped into projector pixels and previews drawn on the photo.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from maskgen.errors import FileFormatError, GeometryError
+from maskgen.projector.checkerboard import Checkerboard, detect_corners, orient_corners
+from maskgen.projector.geometry import Homography, HomographyFit, apply_homography, fit_homography
+
+SCHEMA = "maskgen-projector-geometry"
+SCHEMA_VERSION = 1
+CSV_COLUMNS = ("x_mm", "y_mm", "X_px", "Y_px")
+
+
+def target_camera_homography(photo: np.ndarray, nx: int, ny: int, square_mm: float, *,
+                             source: str = "target photo") -> tuple[np.ndarray, dict]:
+    """Sample mm -> camera px from a photo of a printed checkerboard in the sample plane.
+
+    The target's inner-corner grid centre is the sample origin; x runs along its corner
+    rows away from the black corner square, y up.
+
+    Returns
+    -------
+    matrix : (3, 3) float64
+    info : dict
+        ``method``, the board, and the corner residual ``rms_px`` (camera px).
+    """
+    board = Checkerboard(nx, ny, float(square_mm))
+    corners = detect_corners(photo, nx, ny, source)
+    ordered, board_to_camera = orient_corners(corners, board, photo, source=source)
+    cx, cy = 0.5 * (nx + 1) * square_mm, 0.5 * (ny + 1) * square_mm
+    mm_to_board = np.array([[1.0, 0.0, cx], [0.0, -1.0, cy], [0.0, 0.0, 1.0]])
+    matrix = board_to_camera @ mm_to_board
+    matrix /= matrix[2, 2]
+    mm = board.corners() - [cx, cy]
+    mm[:, 1] *= -1
+    res = np.linalg.norm(apply_homography(matrix, mm) - ordered, axis=1)
+    return matrix, {"method": "printed target", "source": source, "board_mm": board.describe(),
+                    "rms_px": float(np.sqrt(np.mean(res**2))), "max_px": float(res.max())}
+
+
+def scale_camera_homography(mm_per_px: float, width_px: int, height_px: int) -> tuple[np.ndarray, dict]:
+    """Sample mm -> camera px for a camera looking straight down at a known scale.
+
+    Origin at the image centre, x right, y up: ``u = W/2 + x/s``, ``v = H/2 - y/s``.
+    """
+    if not (np.isfinite(mm_per_px) and mm_per_px > 0):
+        raise GeometryError(f"camera_mm_per_px={mm_per_px!r} must be a number > 0 mm")
+    k = 1.0 / mm_per_px
+    matrix = np.array([[k, 0.0, width_px / 2], [0.0, -k, height_px / 2], [0.0, 0.0, 1.0]])
+    return matrix, {"method": "camera scale", "mm_per_px": float(mm_per_px)}
+
+
+def board_point_pairs(photo: np.ndarray, board: Checkerboard, mm_to_camera: np.ndarray, *,
+                      mirrored: bool = False, source: str = "photo") -> tuple[np.ndarray, np.ndarray]:
+    """Point pairs ``(mm (N, 2), plane px (N, 2))`` from a photo of the projected board."""
+    corners = detect_corners(photo, board.nx, board.ny, source)
+    ordered, _ = orient_corners(corners, board, photo, mirrored=mirrored, source=source)
+    mm = apply_homography(np.linalg.inv(mm_to_camera), ordered)
+    return mm, board.corners()
+
+
+def parse_point_pairs(text: str, source: str = "points.csv") -> tuple[np.ndarray, np.ndarray]:
+    """Point pairs from CSV text with a header ``x_mm,y_mm,X_px,Y_px``.
+
+    ``x_mm, y_mm``: sample plane, mm (y up).  ``X_px, Y_px``: projector plane, px
+    (orthogonal devices: column and row, pixel ``(r, c)`` covering ``[c, c+1) x [r,
+    r+1)``; diamond devices: column pitches, mirror ``(r, c)`` centred at
+    ``(c + 1/2 + (r mod 2)/2, r/2 + 1/2)``).  Lines starting with ``#`` are skipped.
+
+    Raises
+    ------
+    FileFormatError
+        For a missing column or a value that is not a number (naming the line).
+    """
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise FileFormatError(f"{source}: no point pairs (expected a header {','.join(CSV_COLUMNS)})")
+    reader = csv.reader(io.StringIO("\n".join(lines)))
+    header = [h.strip() for h in next(reader)]
+    lower = [h.lower() for h in header]
+    missing = [c for c in CSV_COLUMNS if c.lower() not in lower]
+    if missing:
+        raise FileFormatError(f"{source}: missing column(s) {', '.join(missing)}; the header must "
+                              f"name {','.join(CSV_COLUMNS)}")
+    idx = [lower.index(c.lower()) for c in CSV_COLUMNS]
+    rows = []
+    for n, row in enumerate(reader, 2):
+        try:
+            rows.append([float(row[i]) for i in idx])
+        except (ValueError, IndexError):
+            raise FileFormatError(f"{source}: data line {n}: {','.join(row)!r} is not four "
+                                  "numbers") from None
+    arr = np.array(rows, dtype=float).reshape(-1, 4)
+    return arr[:, :2], arr[:, 2:]
+
+
+@dataclass(frozen=True, eq=False)
+class GeometryCalibration:
+    """A fitted sample-plane <-> projector registration, as stored in the calibration JSON.
+
+    Attributes
+    ----------
+    homography : Homography
+        Sample mm -> projector plane px.
+    device : dict
+        Name, native size and pixel layout the fit was made for.
+    fit : dict
+        :meth:`HomographyFit.describe` (reprojection errors in px and um).
+    points : dict
+        ``mm``, ``px`` (lists of pairs), ``inlier`` and ``source`` per point.
+    camera : (3, 3) float64 or None
+        Sample mm -> camera px, when a camera was used.
+    camera_size_px : (int, int) or None
+        Camera image width and height, px.
+    camera_model : dict or None
+        How ``camera`` was found (printed target or scale) and its residual.
+    photo : str or None
+        The photo of the projected board (for previews), as given.
+    """
+
+    homography: Homography
+    device: dict
+    fit: dict
+    points: dict
+    camera: np.ndarray | None = None
+    camera_size_px: tuple[int, int] | None = None
+    camera_model: dict | None = None
+    photo: str | None = None
+    extra: dict = field(default_factory=dict)
+
+    def to_json_dict(self) -> dict:
+        from maskgen import __version__
+
+        return {"schema": SCHEMA, "schema_version": SCHEMA_VERSION, "maskgen_version": __version__,
+                "frames": {"sample": "mm, x right, y up",
+                           "projector": "projector plane px: X right, Y down, one unit = one "
+                                        "column pitch (maskgen.projector.pixels)",
+                           "camera": "px, pixel (r, c) covers [c, c+1) x [r, r+1)"},
+                "device": self.device, "homography_mm_to_px": self.homography.as_list(),
+                "homography_px_to_mm": [[float(v) for v in r] for r in self.homography.inverse_matrix],
+                "reprojection": self.fit, "points": self.points,
+                "camera": None if self.camera is None else {
+                    "homography_mm_to_camera": [[float(v) for v in r] for r in self.camera],
+                    "size_px": list(self.camera_size_px) if self.camera_size_px else None,
+                    "model": self.camera_model, "photo": self.photo},
+                **self.extra}
+
+    def dumps(self) -> bytes:
+        return (json.dumps(self.to_json_dict(), indent=1, allow_nan=False) + "\n").encode()
+
+
+def loads_geometry(raw: bytes, source: str) -> GeometryCalibration:
+    """Read a calibration JSON written by :meth:`GeometryCalibration.dumps`.
+
+    Raises
+    ------
+    FileFormatError
+        If it is not JSON or not a maskgen projector geometry file.
+    """
+    try:
+        data = json.loads(raw)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise FileFormatError(f"{source}: not valid JSON ({exc})") from None
+    if not isinstance(data, dict) or data.get("schema") != SCHEMA:
+        raise FileFormatError(f"{source}: not a projector geometry calibration (schema "
+                              f"{SCHEMA!r}; write one with 'maskgen projector calibrate')")
+    try:
+        homography = Homography(np.array(data["homography_mm_to_px"], dtype=float))
+        cam = data.get("camera")
+        camera = None if cam is None else np.array(cam["homography_mm_to_camera"], dtype=float)
+        size = None if cam is None or cam.get("size_px") is None else tuple(cam["size_px"])
+        return GeometryCalibration(homography, data["device"], data["reprojection"],
+                                   data["points"], camera, size,
+                                   None if cam is None else cam.get("model"),
+                                   None if cam is None else cam.get("photo"))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise FileFormatError(f"{source}: malformed projector geometry calibration ({exc})") from None
+
+
+def calibrate_geometry(device: dict, pairs: list[tuple[str, np.ndarray, np.ndarray]], *,
+                       ransac_px: float = 2.0, camera: np.ndarray | None = None,
+                       camera_size_px: tuple[int, int] | None = None,
+                       camera_model: dict | None = None, photo: str | None = None
+                       ) -> tuple[GeometryCalibration, HomographyFit]:
+    """Fit the registration to point pairs from any sources.
+
+    Parameters
+    ----------
+    device : dict
+        Identification of the device (name, width_px, height_px, pixel_layout).
+    pairs : list of (source, mm (N, 2), px (N, 2))
+        Point pairs with the name of where they came from.
+    ransac_px : float
+        RANSAC inlier threshold, projector px.
+
+    Returns
+    -------
+    (GeometryCalibration, HomographyFit)
+    """
+    if not pairs:
+        raise GeometryError("no point pairs: give a photo of the projected checkerboard "
+                            "and/or a CSV of point pairs")
+    mm = np.concatenate([np.asarray(p[1], float).reshape(-1, 2) for p in pairs])
+    px = np.concatenate([np.asarray(p[2], float).reshape(-1, 2) for p in pairs])
+    sources = [name for name, m, _ in pairs for _ in range(len(np.asarray(m).reshape(-1, 2)))]
+    fit = fit_homography(mm, px, ransac_px=ransac_px,
+                         what=" + ".join(dict.fromkeys(name for name, _, _ in pairs)))
+    points = {"mm": mm.tolist(), "px": px.tolist(), "inlier": fit.inliers.tolist(),
+              "source": sources, "residual_px": fit.residual_px.tolist()}
+    return GeometryCalibration(fit.homography, device, fit.describe(), points, camera,
+                               camera_size_px, camera_model, photo), fit

@@ -15,7 +15,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 import shapely
 from shapely import affinity
-from shapely.geometry import MultiPolygon, Point, Polygon
+from shapely.geometry import MultiPolygon, Polygon
 
 from maskgen.errors import DesignError
 from maskgen.layout import Layout, as_multipolygon
@@ -169,8 +169,3 @@ def from_radial_profile(R_mm: np.ndarray, intensity_mw_cm2: np.ndarray, *, radiu
     sheet = disk_outline(radius, hole)
     return ExposureDesign(name, sheet, MultiPolygon([sheet]), intensity, float(I.max()), None,
                           dict(metadata or {}))
-
-
-def point_inside(geom) -> Point:
-    """A point well inside a (multi)polygon (for tests and previews)."""
-    return geom.representative_point()

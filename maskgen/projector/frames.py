@@ -37,7 +37,7 @@ from PIL import Image
 
 from maskgen.errors import RenderError
 from maskgen.projector.designs import ExposureDesign
-from maskgen.projector.flatfield import FlatField, flat_correction
+from maskgen.projector.flatfield import FlatCorrection, FlatField, flat_correction
 from maskgen.projector.geometry import Homography
 from maskgen.projector.pixels import ProjectorGrid
 from maskgen.render._polygons import polygon_rings
@@ -195,10 +195,53 @@ def quantise(fraction: np.ndarray, options: FrameOptions) -> np.ndarray:
     return np.asarray(img.convert("1", dither=Image.Dither.FLOYDSTEINBERG), dtype=np.uint8)
 
 
+@dataclass(frozen=True, eq=False)
+class Warped:
+    """Stage 1 of a frame: the design in projector mirrors, before any intensity scaling.
+
+    ``coverage (H, W)``: area fraction of each mirror in the lit region (grey: the
+    sheet); ``mean_mw_cm2 (H, W)``: grey designs' intensity averaged over each mirror
+    (``None`` for on/off); ``log``: the warp stage's record.
+    """
+
+    design: ExposureDesign
+    coverage: np.ndarray
+    mean_mw_cm2: np.ndarray | None
+    log: dict
+
+    @property
+    def footprint(self) -> np.ndarray:
+        return self.coverage > 0
+
+
+def warp(design: ExposureDesign, grid: ProjectorGrid, homography: Homography,
+         supersample: int = 3) -> Warped:
+    """Stage 1: refuse a design outside the field, rasterise it exactly (see module doc)."""
+    fits = check_fits(design, grid, homography)
+    rings, weights = _plane_rings(design.sheet if design.grey else design.lit, homography)
+    coverage = grid.coverage(rings, weights)
+    k = supersample
+    mean = _grey_means(design, grid, homography, coverage > 0, k) if design.grey else None
+    log = {"stage": "warp", "homography_mm_to_px": homography.as_list(),
+           "method": "polygon vertices mapped through the homography; exact area coverage "
+                     "of each mirror footprint" + (f"; linear intensity averaged over {k}x{k} "
+                                                   "points per mirror" if design.grey else ""),
+           "pixel_layout": grid.layout.value, "lit_mirrors": int(np.count_nonzero(coverage)), **fits}
+    return Warped(design, coverage, mean, log)
+
+
+def usable_maximum(warped: Warped, grid: ProjectorGrid, response,
+                   flat: FlatField | None) -> tuple[float, FlatCorrection]:
+    """``(I_usable mW/cm^2, correction)``: full scale times the field's minimum over the design."""
+    correction = flat_correction(flat, grid, warped.footprint)
+    full = float(response.intensity_range_mw_cm2[1])
+    return full * correction.usable_fraction, correction
+
+
 def render_frame(design: ExposureDesign, grid: ProjectorGrid, homography: Homography, response,
                  flat: FlatField | None = None, options: FrameOptions = FrameOptions(), *,
                  dose_scale: float = 1.0) -> Frame:
-    """Render one design into the native grid of a projector.
+    """Render one design into the native grid of a projector (all stages).
 
     Parameters
     ----------
@@ -222,25 +265,20 @@ def render_frame(design: ExposureDesign, grid: ProjectorGrid, homography: Homogr
     RenderError
         Design outside the field, or asking for more than the usable maximum intensity.
     """
-    log = []
-    fits = check_fits(design, grid, homography)
-    rings, weights = _plane_rings(design.sheet if design.grey else design.lit, homography)
-    coverage = grid.coverage(rings, weights)
-    footprint = coverage > 0
-    k = options.supersample
-    log.append({"stage": "warp", "homography_mm_to_px": homography.as_list(),
-                "method": "polygon vertices mapped through the homography; exact area coverage "
-                          "of each mirror footprint" + (f"; linear intensity averaged over {k}x{k} "
-                                                        "points per mirror" if design.grey else ""),
-                "pixel_layout": grid.layout.value, "lit_mirrors": int(footprint.sum()), **fits})
-    # -- flat field -------------------------------------------------------------------
-    correction = flat_correction(flat, grid, footprint)
+    warped = warp(design, grid, homography, options.supersample)
+    return finish(warped, grid, homography, response, flat, options, dose_scale=dose_scale)
+
+
+def finish(warped: Warped, grid: ProjectorGrid, homography: Homography, response,
+           flat: FlatField | None, options: FrameOptions, *, dose_scale: float = 1.0) -> Frame:
+    """Stages 2-4 (flat field, response, quantisation) and the checks."""
+    design, coverage = warped.design, warped.coverage
+    usable, correction = usable_maximum(warped, grid, response, flat)
     lo_i, full = map(float, response.intensity_range_mw_cm2)
-    usable = full * correction.usable_fraction
     if design.grey:
         lit = None
         peak = float(design.intensity_max_mw_cm2)
-        target = coverage * _grey_means(design, grid, homography, footprint, k)
+        target = coverage * warped.mean_mw_cm2
     else:
         lit = float(design.lit_mw_cm2) if design.lit_mw_cm2 is not None else usable
         peak = lit
@@ -251,6 +289,7 @@ def render_frame(design: ExposureDesign, grid: ProjectorGrid, homography: Homogr
                           f"{correction.usable_fraction:.4g}); lower the intensity or dose rate")
     if not (math.isfinite(dose_scale) and 0.5 < dose_scale < 2.0):
         raise RenderError(f"dose_scale={dose_scale!r} must be close to 1")
+    log = [warped.log]
     u = target * dose_scale / usable
     clipped_top = int(np.count_nonzero(u > 1.0 + INTENSITY_SLACK))
     command = np.clip(u, 0.0, 1.0) * correction.attenuation * correction.usable_fraction

@@ -199,6 +199,11 @@ def measure(preview: Preview) -> dict:
                 out["apex_height_mm"] = abs(h) * (1.0 if np.sign(h) == pred_sign else -1.0)
                 out["apex_height_predicted_mm"] = float(lay.predictions["pyramid_height_mm"])
                 out["apex_height_relative_error"] = out["apex_height_mm"] / out["apex_height_predicted_mm"] - 1
+                # the far field: mean height over the corners of the ring 0.4 l .. 0.6 l
+                # from the tip (the tip itself is blunted over a length ~ t)
+                r = np.hypot(*mesh.points.T)
+                ring = (r > 0.4 * s.length_mm) & (r < 0.6 * s.length_mm)
+                out["far_field_height_mm"] = float(abs(((x[ring] - c) @ normal).mean()))
     else:
         d = s.design
         R = np.hypot(*mesh.points.T)

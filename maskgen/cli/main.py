@@ -62,7 +62,7 @@ def cli() -> None:
 
 
 def _register() -> None:
-    from maskgen.cli import build, calibrate, check, disk, patterns, relax
+    from maskgen.cli import build, calibrate, check, disk, frames, patterns, projector, relax
 
     for command in patterns.COMMANDS:
         cli.add_command(command)
@@ -70,6 +70,8 @@ def _register() -> None:
     cli.add_command(build.build)
     cli.add_command(calibrate.calibrate)
     cli.add_command(disk.disk)
+    cli.add_command(projector.projector)
+    cli.add_command(frames.frames)
     cli.add_command(relax.relax)
 
 

@@ -96,8 +96,9 @@ Examples:
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the symmetry-breaking perturbation.")
 @click.option("--out", "outs", multiple=True, type=click.Path(dir_okay=False),
               help="Output .obj, .ply or .png (repeatable). [default: output/<scene>-shape.ply and .png]")
-@click.option("--report", is_flag=False, flag_value="auto", default=None, metavar="[PATH]",
-              help="JSON report (convergence, energies, measured shape vs theory); bare: beside the first output.")
+@click.option("--report", is_flag=True, default=False,
+              help="JSON report (convergence, energies, measured shape vs theory) beside the first output, "
+                   "as <name>.json (a flag: the scene follows it).")
 @click.option("--force", is_flag=True, help="Overwrite existing files.")
 @click.argument("scene", nargs=-1, type=click.UNPROCESSED)
 def relax(thickness, quality, mesh_size, tol, max_iter, model, seed, outs, report, force, scene):
@@ -130,7 +131,7 @@ def relax(thickness, quality, mesh_size, tol, max_iter, model, seed, outs, repor
     for p in outs:
         if p.suffix.lower() not in FORMATS:
             raise click.UsageError(f"--out {p}: the format comes from the extension, one of {', '.join(FORMATS)}")
-    rep = None if report is None else (outs[0].with_suffix(".json") if report == "auto" else Path(report))
+    rep = outs[0].with_suffix(".json") if report else None
     for p in [*outs, *([rep] if rep else [])]:
         check_writable(p, force)
     t = thickness if thickness is not None else 0.02 * length

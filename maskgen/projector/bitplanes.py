@@ -74,7 +74,7 @@ def pack_bits(planes: np.ndarray) -> np.ndarray:
         raise ValueError(f"{n} planes: a 24-bit image holds 1 to 24 one-bit patterns")
     rgb = np.zeros(planes.shape[1:] + (3,), dtype=np.uint8)
     for p in range(n):
-        rgb[..., _CHANNEL[p]] |= planes[p].astype(np.uint8) << _SHIFT[p]
+        rgb[..., _CHANNEL[p]] |= planes[p].astype(np.uint8) << int(_SHIFT[p])
     return rgb
 
 

@@ -1,0 +1,59 @@
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from maskgen.relax.meshio_out import read_obj, read_ply
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_relax_cone_all_outputs_and_report(run):
+    res = run("relax", "--quality", "draft", "--out", "c.obj", "--out", "c.ply", "--out", "c.png",
+              "--report", "cone", "--lambda", 0.8, "--size", 20)
+    assert res.exit_code == 0, res.output
+    rep = json.loads(Path("c.json").read_text())
+    for key in ("converged", "iterations", "wall_time_s", "vertices", "stretch_energy", "bend_energy",
+                "final_gradient_norm", "measured", "model"):
+        assert key in rep
+    assert rep["converged"] and "pyramid" in rep["model"]
+    assert rep["measured"]["tips"][0]["measured_deg"] == pytest.approx(35.994, rel=0.1)
+    x, ref, faces = read_obj(Path("c.obj").read_bytes())
+    ply = read_ply(Path("c.ply").read_bytes())
+    assert len(x) == rep["vertices"] == len(ply["vertices"])
+    np.testing.assert_allclose(ply["vertices"]["ref_x"], ref[:, 0], atol=1e-6)
+    np.testing.assert_array_equal(ply["faces"], faces)
+    assert np.abs(ref).max() == pytest.approx(10.0)  # reference kept in mm
+    assert Image.open("c.png").size[0] > 100
+
+
+def test_relax_disk_and_isometry_model(run):
+    res = run("relax", "--model", "isometry", "--quality", "draft", "--out", "s.ply", "--report",
+              "disk", "sphere", "--radius", 10, "--curvature-radius", 7)
+    assert res.exit_code == 0, res.output
+    rep = json.loads(Path("s.json").read_text())
+    assert rep["status"] == "isometry" and "isometry" in rep["model"]
+    assert rep["measured"]["sphere_radius_mm"] == pytest.approx(7.0, rel=0.03)
+
+
+def test_relax_template(run):
+    res = run("relax", "--quality", "draft", "--out", "t.ply", ROOT / "templates/cone.toml")
+    assert res.exit_code == 0, res.output
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["relax"], "scene"),
+    (["relax", "hexagon"], "hexagon"),
+    (["relax", "--thickness", "-1", "cone"], "thickness=-1"),
+    (["relax", "--out", "x.stl", "cone"], ".stl"),
+    (["relax", "cone", "--lambda", "-2"], "lambda_par=-2"),
+    (["relax", "--mesh-size", "0", "cone"], "mesh_size=0"),
+])
+def test_relax_bad_input(run, args, needle):
+    res = run(*args)
+    assert res.exit_code == 2, res.output
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], res.stderr
+    assert not Path("output").exists()

@@ -358,3 +358,5 @@ def _report_step(k: int, n: int, step, setup) -> None:
     rt_text = "n/a" if rt["max_relative_error"] is None else f"{100 * rt['max_relative_error']:.3g} %"
     key = "lit area" if "lit_area" in checks else "power"
     click.echo(f"  {key} error {area['relative_error']:+.2e}, round trip max {rt_text} of usable max")
+    for w in step.warnings:
+        click.echo(f"  warning: {w}")

@@ -48,17 +48,18 @@ class Mode(str, Enum):
 
 
 def bit_planes(levels: np.ndarray, bits: int) -> np.ndarray:
-    """``(H, W)`` integer levels -> ``(bits, H, W) bool``, plane ``k`` = bit ``k`` (LSB first)."""
+    """Integer levels ``(...)`` -> ``(bits, ...) bool``, plane ``k`` = bit ``k`` (LSB first)."""
     lv = np.asarray(levels).astype(np.uint16)
     if lv.size and int(lv.max()) >= 1 << bits:
         raise ValueError(f"levels up to {int(lv.max())} do not fit in {bits} bits")
-    return ((lv[None] >> np.arange(bits, dtype=np.uint16)[:, None, None]) & 1).astype(bool)
+    shifts = np.arange(bits, dtype=np.uint16).reshape((bits,) + (1,) * lv.ndim)
+    return ((lv[None] >> shifts) & 1).astype(bool)
 
 
 def from_bit_planes(planes: np.ndarray) -> np.ndarray:
     """Inverse of :func:`bit_planes`: ``(bits, H, W) bool`` -> ``(H, W) uint8``."""
     p = np.asarray(planes, dtype=np.uint16)
-    weights = (1 << np.arange(p.shape[0], dtype=np.uint16))[:, None, None]
+    weights = (1 << np.arange(p.shape[0], dtype=np.uint16)).reshape((-1,) + (1,) * (p.ndim - 1))
     return (p * weights).sum(axis=0).astype(np.uint8)
 
 
@@ -146,7 +147,7 @@ class ExposurePlan:
 
     @property
     def dose_scale(self) -> float:
-        """Requested / delivered full-scale on-time (1 up to the us rounding)."""
+        """Requested / delivered full-scale on-time, in (0, 1] (whole-us rounding up)."""
         return self.requested_us / self.full_on_us
 
     def describe(self) -> dict:
@@ -201,7 +202,8 @@ def plan_exposure(total_us: int, mode: Mode | str, bits: int, device: Device, *,
                                 f"{device.min_exposure_us} us, beyond the {cap} us per-pattern "
                                 "limit; use fewer bits")
         n = max(1, math.ceil(total_us / (weight * lsb_max)))
-        lsb = max(1, round(total_us / (n * weight)))
+        # rounding up: the dose is never short, and the frame is dimmed by dose_scale <= 1
+        lsb = max(1, math.ceil(total_us / (n * weight)))
         if lsb < device.min_exposure_us:
             raise ExposureError(
                 f"an exposure of {total_us} us over {bits} bit-planes gives a least-significant "
@@ -210,7 +212,7 @@ def plan_exposure(total_us: int, mode: Mode | str, bits: int, device: Device, *,
         return ExposurePlan(mode, bits, tuple(int(t) for t in plane_exposures_us(bits, lsb)), n,
                             total_us, n * weight * lsb)
     n = max(1, math.ceil(total_us / cap))
-    pattern = round(total_us / n)
+    pattern = math.ceil(total_us / n)
     if pattern < device.min_exposure_us:
         raise ExposureError(f"an exposure of {total_us} us is below {device.name}'s minimum of "
                             f"{device.min_exposure_us} us per pattern")

@@ -144,9 +144,11 @@ def _grey(photo: np.ndarray) -> np.ndarray:
 def detect_corners(photo: np.ndarray, nx: int, ny: int, source: str = "photo") -> np.ndarray:
     """Inner corners of an ``nx x ny`` board in a photo, ``(ny * nx, 2)`` camera px.
 
-    ``findChessboardCornersSB`` first (sub-pixel by construction); if it fails, the
-    classic detector refined by ``cornerSubPix``.  Order: OpenCV's (row by row, from
-    whichever end it picked; see :func:`orient_corners`).
+    ``findChessboardCornersSB`` finds the board (the classic detector if it fails);
+    ``cornerSubPix`` then refines every corner with a window of a quarter of the
+    square side (the sector-based detector alone is off by ~0.4 px, and by several
+    px on blurred photos; see bench/frames_tradeoff.py).  Order: OpenCV's (row by
+    row, from whichever end it picked; see :func:`orient_corners`).
 
     Raises
     ------
@@ -154,18 +156,23 @@ def detect_corners(photo: np.ndarray, nx: int, ny: int, source: str = "photo") -
         If neither detector finds the board.
     """
     img = _grey(photo)
-    flags = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY
+    flags = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE
     found, corners = cv2.findChessboardCornersSB(img, (nx, ny), flags=flags)
     if not found:
         found, corners = cv2.findChessboardCorners(
             img, (nx, ny), flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
-        if found:
-            criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 1e-3)
-            corners = cv2.cornerSubPix(img, corners, (5, 5), (-1, -1), criteria)
     if not found or corners is None:
         raise PatternNotFoundError(f"{source}: no {nx}x{ny} checkerboard (inner corners) found in "
                                    f"the {img.shape[1]} x {img.shape[0]} px image; check the corner "
                                    "count, focus and exposure")
+    corners = corners.reshape(-1, 1, 2).astype(np.float32)
+    grid = corners.reshape(ny, nx, 2)
+    side = float(np.median(np.concatenate([
+        np.linalg.norm(np.diff(grid, axis=1), axis=-1).ravel(),
+        np.linalg.norm(np.diff(grid, axis=0), axis=-1).ravel()])))
+    half = int(np.clip(round(0.25 * side), 2, 15))
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-4)
+    corners = cv2.cornerSubPix(img, corners, (half, half), (-1, -1), criteria)
     return corners.reshape(-1, 2).astype(np.float64) + 0.5
 
 

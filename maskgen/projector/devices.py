@@ -27,6 +27,7 @@ import hashlib
 import math
 import sys
 from dataclasses import dataclass
+from functools import cached_property
 from enum import Enum
 from pathlib import Path
 from typing import Any, Mapping
@@ -108,8 +109,9 @@ class Device:
     source: str = "<memory>"
     sha256: str | None = None
 
-    @property
+    @cached_property
     def grid(self) -> ProjectorGrid:
+        """The native grid (built once per device)."""
         return ProjectorGrid(self.width_px, self.height_px, self.pixel_layout)
 
     def default_homography(self) -> np.ndarray:

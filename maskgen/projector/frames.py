@@ -292,7 +292,7 @@ def finish(warped: Warped, grid: ProjectorGrid, homography: Homography, response
     log = [warped.log]
     u = target * dose_scale / usable
     clipped_top = int(np.count_nonzero(u > 1.0 + INTENSITY_SLACK))
-    command = np.clip(u, 0.0, 1.0) * correction.attenuation * correction.usable_fraction
+    command = np.clip(u, 0.0, 1.0) * correction.attenuation  # fraction of full scale
     log.append({"stage": "flat_field", **correction.describe(full), "dose_scale": dose_scale,
                 "clipped_to_usable_max_px": clipped_top})
     # -- response ---------------------------------------------------------------------
@@ -316,7 +316,9 @@ def finish(warped: Warped, grid: ProjectorGrid, homography: Homography, response
     delivered = np.zeros(grid.shape)
     if on.any():
         g16 = levels[on].astype(float) * (65535.0 / full_level)
-        delivered[on] = np.asarray(response.intensity(np.minimum(g16, 65535.0), 16), dtype=float)
+        if hasattr(response, "grey_range"):  # a response measured over part of the scale
+            g16 = np.clip(g16, *response.grey_range(16))
+        delivered[on] = np.asarray(response.intensity(g16, 16), dtype=float)
     relative = flat.field / correction.field_reference if flat is not None else 1.0
     delivered = delivered * relative / dose_scale
     frame = Frame(levels, options.bits, coverage, target, delivered, lit, usable, tuple(log), {})

@@ -70,8 +70,10 @@ class Block:
 def schedule(steps: list[PreparedStep], setup: Setup) -> list[Block]:
     """Blocks for every step: exposure (repeated), reset (if any), wait (if any)."""
     blocks: list[Block] = []
-    grey8 = setup.mode is Mode.GREY
-    full_on = np.full(setup.grid.shape, 255 if grey8 else 1, dtype=np.uint8 if grey8 else bool)
+    grey = setup.mode is Mode.GREY
+    depth = setup.options.bits if grey else 1
+    full_on = np.full(setup.grid.shape, (1 << depth) - 1, dtype=np.uint8) if grey else \
+        np.ones(setup.grid.shape, dtype=bool)
     for i, step in enumerate(steps):
         b = Block(i, step.name, "exposure", step.plan.repetitions)
         levels = step.frame.levels
@@ -88,7 +90,7 @@ def schedule(steps: list[PreparedStep], setup: Setup) -> list[Block]:
         blocks.append(b)
         if step.reset is not None:
             r = Block(i, step.name, "reset", step.reset.repetitions)
-            r.patterns = [Pattern(full_on, 8 if grey8 else 1, step.reset.pattern_exposures_us[0],
+            r.patterns = [Pattern(full_on, depth, step.reset.pattern_exposures_us[0],
                                   step.spec.reset_led, len(blocks))]
             blocks.append(r)
         if step.wait_us > 0:
@@ -196,7 +198,7 @@ class Manifest:
                        "exposure": s.plan.describe(),
                        "reset": None if s.reset is None else {"led": s.spec.reset_led, **s.reset.describe()},
                        "wait_us": s.wait_us, "usable_max_mw_cm2": s.frame.usable_max_mw_cm2,
-                       "lit_mw_cm2": s.frame.lit_mw_cm2}
+                       "lit_mw_cm2": s.frame.lit_mw_cm2, "warnings": list(s.warnings)}
                       for i, s in enumerate(steps)]
 
     def add(self, record: ImageRecord | None) -> None:

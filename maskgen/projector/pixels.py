@@ -45,6 +45,9 @@ import numpy as np
 
 from maskgen.render._raster import Edges, coverage_bands
 
+#: Coverage within this of 0 or 1 is rounding residue of the row sums, snapped away.
+COVERAGE_EPS = 1e-9
+
 
 class PixelLayout(str, Enum):
     """How the mirrors are arranged (see the module docstring)."""
@@ -76,13 +79,13 @@ class ProjectorGrid:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 1 <= v <= 20000:
                 raise ValueError(f"{name}={v!r} must be an integer in [1, 20000] px")
-        rows, cols = np.mgrid[0:self.height_px, 0:self.width_px]
+        rows, cols = np.mgrid[0:self.height_px, 0:self.width_px].astype(np.int32)
         if self.diamond:
             li = cols + (rows + 1) // 2
             lj = cols - rows // 2 + self.j_off
         else:
             li, lj = cols, rows
-        object.__setattr__(self, "_index", (lj.astype(np.int64), li.astype(np.int64)))
+        object.__setattr__(self, "_index", (lj.astype(np.int32), li.astype(np.int32)))
 
     @property
     def diamond(self) -> bool:
@@ -198,7 +201,11 @@ class ProjectorGrid:
         out = np.zeros((rows, cols))
         for r0, cover in coverage_bands(edges, cols, rows):
             out[r0:r0 + len(cover)] = cover
-        return np.clip(self.from_lattice(out), 0.0, 1.0)
+        cov = np.clip(self.from_lattice(out), 0.0, 1.0)
+        # the running sums along rows leave ~1e-16 residue right of every edge: snap it
+        cov[cov < COVERAGE_EPS] = 0.0
+        cov[cov > 1.0 - COVERAGE_EPS] = 1.0
+        return cov
 
     def sample(self, values: np.ndarray, xy: np.ndarray, fill: float = 0.0) -> np.ndarray:
         """Bilinear interpolation of native ``values (H, W)`` at plane points ``(..., 2)``.
@@ -209,15 +216,18 @@ class ProjectorGrid:
         uv = self.plane_to_lattice(xy)
         shape = uv.shape[:-1]
         flat = uv.reshape(-1, 2)
-        out = np.empty(len(flat), dtype=np.float64)
-        step = 1 << 20  # cv2.remap wants maps below 32767 px on a side
-        for s in range(0, len(flat), step):
-            part = flat[s:s + step]
-            mu = (part[:, 0] - 0.5).astype(np.float32).reshape(1, -1)
-            mv = (part[:, 1] - 0.5).astype(np.float32).reshape(1, -1)
-            res = cv2.remap(lattice, mu, mv, interpolation=cv2.INTER_LINEAR,
+        width = 4096  # cv2.remap wants maps below 32767 px on a side: fold the points
+        n = len(flat)
+        rows = max(1, -(-n // width))
+        maps = np.full((rows * width, 2), -1e6, dtype=np.float32)
+        maps[:n] = flat - 0.5
+        out = np.empty(rows * width, dtype=np.float64)
+        for r0 in range(0, rows, 32000):
+            block = maps[r0 * width:(r0 + 32000) * width].reshape(-1, width, 2)
+            res = cv2.remap(lattice, block[..., 0], block[..., 1], interpolation=cv2.INTER_LINEAR,
                             borderMode=cv2.BORDER_CONSTANT, borderValue=float(fill))
-            out[s:s + step] = res.ravel()
+            out[r0 * width:r0 * width + res.size] = res.ravel()
+        out = out[:n]
         return out.reshape(shape)
 
     def row_bands(self, band_rows: int = 128) -> Iterator[tuple[int, int]]:

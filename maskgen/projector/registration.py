@@ -32,7 +32,6 @@ import csv
 import io
 import json
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 

@@ -269,6 +269,7 @@ class PreparedStep:
     plan: ExposurePlan
     reset: ExposurePlan | None
     wait_us: int
+    warnings: tuple[str, ...] = ()
 
     @property
     def name(self) -> str:
@@ -285,6 +286,7 @@ def prepare_step(setup: Setup, spec: StepSpec, design: ExposureDesign, *,
         A design outside the field, too bright, or an exposure the device cannot show.
     """
     where = f"step {spec.index + 1} ({spec.name or design.name})"
+    warnings: list[str] = []
     design = design.placed(spec.offset_mm, spec.rotation_deg)
     if spec.intensity_mw_cm2 is not None:
         if design.grey:
@@ -304,6 +306,9 @@ def prepare_step(setup: Setup, spec: StepSpec, design: ExposureDesign, *,
         exposure_s = spec.dose_mj_cm2 / lit
     elif spec.exposure_s is not None:
         exposure_s = spec.exposure_s
+        if design.grey and default_exposure_s and abs(exposure_s / default_exposure_s - 1) > 1e-6:
+            warnings.append(f"{where}: exposure_s={exposure_s:g} s, but the material curve was "
+                            f"measured with {default_exposure_s:g} s exposures")
     elif design.grey and default_exposure_s:
         exposure_s = default_exposure_s
     else:
@@ -316,4 +321,4 @@ def prepare_step(setup: Setup, spec: StepSpec, design: ExposureDesign, *,
     if spec.reset_s > 0:
         reset = plan_exposure(max(1, round(spec.reset_s * 1e6)), Mode.DITHER, 1, setup.device,
                               max_pattern_us=spec.max_pattern_exposure_us)
-    return PreparedStep(spec, design, frame, plan, reset, round(spec.wait_s * 1e6))
+    return PreparedStep(spec, design, frame, plan, reset, round(spec.wait_s * 1e6), tuple(warnings))

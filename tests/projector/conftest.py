@@ -38,8 +38,8 @@ def perspective(scale, angle_deg, centre, tilt=(0.0, 0.0), flip_y=True):
 
 
 def render_camera(radiance, mm_to_camera, size=CAMERA_SIZE, supersample=3, blur_px=1.0,
-                  noise=0.01, seed=0):
-    """A camera photo ``(h, w) uint8`` of a scene given as radiance(xy_mm) in [0, 1]."""
+                  noise=0.01, seed=0, bits=8):
+    """A camera photo ``(h, w)`` uint8 (or uint16) of a scene, radiance(xy_mm) in [0, 1]."""
     w, h = size
     offs = (np.arange(supersample) + 0.5) / supersample
     rows, cols = np.mgrid[0:h, 0:w].astype(float)
@@ -52,7 +52,8 @@ def render_camera(radiance, mm_to_camera, size=CAMERA_SIZE, supersample=3, blur_
     if blur_px > 0:
         img = cv2.GaussianBlur(img, (0, 0), blur_px)
     img = img + np.random.default_rng(seed).normal(0.0, noise, img.shape)
-    return np.clip(np.rint(img * 255), 0, 255).astype(np.uint8)
+    top = (1 << bits) - 1
+    return np.clip(np.rint(img * top), 0, top).astype(np.uint8 if bits == 8 else np.uint16)
 
 
 def projected_radiance(grid: ProjectorGrid, frame: np.ndarray, mm_to_px, dark=0.03, bright=0.85):
@@ -80,6 +81,23 @@ def target_radiance(nx, ny, square_mm, paper=0.9, ink=0.08):
         by = cy - xy_mm[..., 1]
         return np.where(board.is_black(np.stack([bx, by], -1)), ink, paper)
     return radiance
+
+
+def vignette(grid: ProjectorGrid, mm_to_px, fall=0.35):
+    """Radiance of a full-on frame with a smooth, off-centre vignette (peak 0.9)."""
+    pw, ph = grid.plane_size
+    cx, cy, r2 = 0.42 * pw, 0.55 * ph, (pw**2 + ph**2) / 4
+
+    def radiance(xy_mm):
+        p = apply_homography(mm_to_px, xy_mm)
+        d2 = ((p[..., 0] - cx) ** 2 + (p[..., 1] - cy) ** 2) / r2
+        inside = (p[..., 0] >= 0) & (p[..., 0] <= pw) & (p[..., 1] >= 0) & (p[..., 1] <= ph)
+        return np.where(inside, 0.9 * (1 - fall * d2), 0.0)
+
+    def truth(xy_px):
+        d2 = ((xy_px[..., 0] - cx) ** 2 + (xy_px[..., 1] - cy) ** 2) / r2
+        return 1 - fall * d2
+    return radiance, truth
 
 
 def png_bytes(array):

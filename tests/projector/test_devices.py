@@ -1,0 +1,90 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from maskgen.errors import TemplateError
+from maskgen.projector.devices import DeviceError, Packing, parse_device, read_device
+from maskgen.projector.pixels import PixelLayout
+from tests.projector.conftest import small_device
+
+ROOT = Path(__file__).resolve().parents[2]
+PROFILES = sorted((ROOT / "templates" / "devices").glob("*.toml"))
+
+
+def test_shipped_profiles_parse_and_comment_every_key():
+    names = {p.stem for p in PROFILES}
+    assert {"lcr4500", "lcr6500", "generic-1080p", "generic-4k", "vialux-xga"} <= names
+    for path in PROFILES:
+        dev = read_device(path)
+        assert dev.sha256 and dev.source == str(path)
+        for line in path.read_text().splitlines():
+            if "=" in line and not line.lstrip().startswith("#"):
+                assert "#" in line, f"{path.name}: key without a comment: {line}"
+
+
+@pytest.mark.parametrize("name,size,layout,packing", [
+    ("lcr4500", (912, 1140), PixelLayout.DIAMOND, Packing.RGB24),
+    ("lcr6500", (1920, 1080), PixelLayout.ORTHOGONAL, Packing.RGB24),
+    ("generic-1080p", (1920, 1080), PixelLayout.ORTHOGONAL, Packing.GREY),
+    ("generic-4k", (3840, 2160), PixelLayout.ORTHOGONAL, Packing.GREY),
+    ("vialux-xga", (1024, 768), PixelLayout.ORTHOGONAL, Packing.BIT1),
+])
+def test_profile_figures(name, size, layout, packing):
+    dev = read_device(ROOT / "templates" / "devices" / f"{name}.toml")
+    assert (dev.width_px, dev.height_px) == size
+    assert dev.pixel_layout is layout and dev.packing is packing
+    assert dev.min_exposure_us < dev.max_exposure_us
+
+
+def test_lcr4500_is_diamond_7_6_um():
+    dev = read_device(ROOT / "templates" / "devices" / "lcr4500.toml")
+    assert dev.pitch_um == 7.6 and dev.grid.diamond
+    assert dev.grid.plane_size == (912.5, 570.5)  # 16:10 in column pitches
+
+
+def _data(**changes):
+    data = {"name": "x", "width_px": 64, "height_px": 48, "pixel_layout": "orthogonal",
+            "pitch_um": 7.6, "bit_depths": [1, 8], "packing": "rgb24", "max_exposure_us": 1000,
+            "min_exposure_us": 10, "frame_rate_hz": 60.0, "mm_per_px": 0.1}
+    data.update(changes)
+    return {k: v for k, v in data.items() if v is not None}
+
+
+@pytest.mark.parametrize("changes,needle", [
+    ({"colour": "blue"}, "unknown key(s) colour"),
+    ({"width_px": None}, "missing width_px"),
+    ({"homography": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}, "exactly one of mm_per_px"),
+    ({"pixel_layout": "hexagonal"}, "pixel_layout='hexagonal'"),
+    ({"bit_depths": [0, 9]}, "bit_depths"),
+    ({"min_exposure_us": 5000}, "min_exposure_us=5000"),
+    ({"mm_per_px": -1.0}, "mm_per_px=-1.0"),
+    ({"width_px": 12.5}, "width_px=12.5"),
+])
+def test_bad_profiles_are_refused_naming_the_key(changes, needle):
+    with pytest.raises(DeviceError, match=None) as info:
+        parse_device(_data(**changes), "dev.toml")
+    assert needle in str(info.value) and "dev.toml" in str(info.value)
+    assert isinstance(info.value, TemplateError)
+
+
+def test_unreadable_profiles(tmp_path):
+    with pytest.raises(DeviceError, match="no such device profile"):
+        read_device(tmp_path / "nope.toml")
+    (tmp_path / "bad.toml").write_text("name = ")
+    with pytest.raises(DeviceError, match="not valid TOML"):
+        read_device(tmp_path / "bad.toml")
+
+
+def test_default_homography_centres_the_sheet_y_up():
+    dev = small_device(100, 80, mm_per_px=0.5)
+    h = dev.default_homography()
+    centre = h @ [0.0, 0.0, 1.0]
+    up = h @ [0.0, 1.0, 1.0]
+    assert np.allclose(centre[:2], [50, 40]) and np.allclose(up[:2], [50, 38])
+
+
+def test_explicit_homography_is_normalised():
+    m = [[20.0, 0.0, 64.0], [0.0, -20.0, 48.0], [0.0, 0.0, 2.0]]
+    dev = parse_device(_data(mm_per_px=None, homography=m))
+    assert np.allclose(dev.default_homography(), np.array(m) / 2)

@@ -17,10 +17,15 @@ BOARD_KIND = "maskgen-projector-checkerboard"
 
 
 def devices_folder() -> Path:
-    """``templates/devices`` of the maskgen checkout this package runs from."""
+    """Where named profiles live: ``templates/devices`` of a source checkout when maskgen
+    runs from one, else the copies shipped inside the package (``maskgen/data/devices``,
+    kept identical to the templates by a test)."""
     import maskgen
 
-    return Path(maskgen.__file__).resolve().parents[1] / "templates" / "devices"
+    checkout = Path(maskgen.__file__).resolve().parents[1] / "templates" / "devices"
+    if checkout.is_dir():
+        return checkout
+    return Path(maskgen.__file__).resolve().parent / "data" / "devices"
 
 
 def resolve_device(text: str):

@@ -88,3 +88,13 @@ def test_explicit_homography_is_normalised():
     m = [[20.0, 0.0, 64.0], [0.0, -20.0, 48.0], [0.0, 0.0, 2.0]]
     dev = parse_device(_data(mm_per_px=None, homography=m))
     assert np.allclose(dev.default_homography(), np.array(m) / 2)
+
+
+def test_shipped_device_profiles_match_the_templates():
+    """``maskgen/data/devices`` (used by a non-editable install) = ``templates/devices``."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    templates = {p.name: p.read_bytes() for p in (root / "templates/devices").glob("*.toml")}
+    shipped = {p.name: p.read_bytes() for p in (root / "maskgen/data/devices").glob("*.toml")}
+    assert templates and templates == shipped

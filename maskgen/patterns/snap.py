@@ -68,10 +68,10 @@ def _stations(curve: np.ndarray, tooth: float, corner_deg: float, closed: bool) 
     return pts
 
 
-def _zigzag(stations: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _zigzag(stations: np.ndarray, dirs: np.ndarray, min_leg: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
     """Zig-zag through stations; returns (points, signed apex height per tooth).
 
-    A tooth whose smaller leg is under ``1e-4`` of its chord (the curve already runs
+    A tooth whose smaller leg is under ``min_leg`` of its chord (the curve already runs
     along a compatible direction, or a re-snapped zig-zag carries rounding noise) is
     not built: the walk goes straight along the dominant direction to the point
     nearest the station, so no microscopic tooth can make the interface cross itself.
@@ -96,7 +96,7 @@ def _zigzag(stations: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, np.ndar
         b = (d1[0] * chord[1] - d1[1] * chord[0]) / det
         mid = p + a * d1
         heights[k] = (chord[0] * (mid[1] - p[1]) - chord[1] * (mid[0] - p[0])) / chord_len
-        tiny = 1e-4 * chord_len  # 0.1 um on a 1 mm tooth: far below any mask resolution
+        tiny = min_leg * chord_len
         if min(a, b) >= tiny or k == last:
             if a > 1e-12 * chord_len and b > 1e-12 * chord_len:
                 pts.append(mid)
@@ -148,7 +148,7 @@ def _merge_collinear(pts: np.ndarray) -> np.ndarray:
 
 def snap_polyline(points: Sequence[Sequence[float]], *, lam_par: float, nu: float = 0.5,
                   tooth: float = 1.0, closed: bool | None = None,
-                  corner_deg: float = 30.0) -> SnapResult:
+                  corner_deg: float = 30.0, min_leg: float = 0.05) -> SnapResult:
     """Replace a polyline by the compatible zig-zag nearest to it.
 
     Parameters
@@ -163,6 +163,12 @@ def snap_polyline(points: Sequence[Sequence[float]], *, lam_par: float, nu: floa
         Treat as a ring; default: closed when first and last points coincide.
     corner_deg : float
         Turning angle (deg) above which a vertex of the curve is kept as a station.
+    min_leg : float
+        Teeth whose shorter leg would be under this fraction of their chord are not
+        built (the walk follows the dominant compatible direction instead): legs of a
+        few um are below what a mask can print, make the mesher refine needlessly and,
+        from rounding noise, can make the interface touch itself.  The deviation grows
+        by at most ``min_leg`` of a tooth.
     """
     material = Material(lam_par, nu)
     tooth = positive_length("tooth", tooth)
@@ -191,7 +197,7 @@ def snap_polyline(points: Sequence[Sequence[float]], *, lam_par: float, nu: floa
     for shift in (False, True):
         st = stations.copy()
         if shift:
-            _, h = _zigzag(stations, dirs)
+            _, h = _zigzag(stations, dirs, min_leg)
             chord = np.diff(stations, axis=0)
             normal = np.column_stack([-chord[:, 1], chord[:, 0]])
             normal /= np.maximum(np.hypot(normal[:, 0], normal[:, 1]), 1e-300)[:, None]
@@ -205,7 +211,7 @@ def snap_polyline(points: Sequence[Sequence[float]], *, lam_par: float, nu: floa
                 both = off[0] + off[-1]
                 off[0] = off[-1] = both
             st = st + off
-        zz = _merge_collinear(_zigzag(st, dirs)[0])
+        zz = _merge_collinear(_zigzag(st, dirs, min_leg)[0])
         if closed:
             zz[-1] = zz[0]
         dev = float(shapely.hausdorff_distance(LineString(zz), target))
@@ -223,7 +229,7 @@ def snap(points: Sequence[Sequence[float]], *, lam_par: float = 0.9, nu: float =
          tooth: float = 1.0, closed: bool | None = None,
          sheet_bounds: tuple[float, float, float, float] | None = None,
          lit_side: Literal["inside", "outside", "left", "right"] | None = None,
-         corner_deg: float = 30.0) -> Layout:
+         corner_deg: float = 30.0, min_leg: float = 0.05) -> Layout:
     """A layout whose interface is the compatible zig-zag nearest to a user curve.
 
     A closed curve lights its inside (``lit_side="outside"`` the rest of the sheet);
@@ -237,7 +243,7 @@ def snap(points: Sequence[Sequence[float]], *, lam_par: float = 0.9, nu: float =
         size (and one tooth) on each side for a closed curve.
     """
     result = snap_polyline(points, lam_par=lam_par, nu=nu, tooth=tooth, closed=closed,
-                           corner_deg=corner_deg)
+                           corner_deg=corner_deg, min_leg=min_leg)
     material = Material(lam_par, nu)
     curve = np.asarray(points, dtype=float)
     if sheet_bounds is None:
@@ -297,6 +303,7 @@ def snap(points: Sequence[Sequence[float]], *, lam_par: float = 0.9, nu: float =
     lit = as_multipolygon(lit)
     params = {"lambda_par": lam_par, "nu": nu, "tooth_mm": tooth, "closed": result.closed,
               "lit_side": side, "sheet_bounds_mm": [x0, y0, x1, y1], "corner_deg": corner_deg,
+              "min_leg": min_leg,
               "input_points": len(curve)}
     predictions = {
         "max_deviation_mm": result.max_deviation_mm,

@@ -103,3 +103,9 @@ def test_resnapping_a_snapped_curve_with_file_rounding_noise(noise):
     again = snap(pts, lam_par=0.8, tooth=0.7)
     assert again.predictions["max_deviation_mm"] < 10 * noise + 1e-12
     assert check_layout(again).success
+
+
+def test_no_legs_below_min_leg_of_a_tooth():
+    res = snap_polyline(ellipse(), lam_par=0.8, tooth=1.0)
+    seg = np.hypot(*np.diff(res.points, axis=0).T)
+    assert seg.min() > 0.02  # mm: every leg printable (>= min_leg of its chord, less rounding)

@@ -54,10 +54,14 @@ def scenes():
 
 
 def main(quick: bool = False) -> None:
-    fractions = [1 / 8, 1 / 16, 1 / 32] if quick else [1 / 8, 1 / 16, 1 / 24, 1 / 32, 1 / 48, 1 / 64]
+    fractions = [1 / 8, 1 / 16, 1 / 32] if quick else [1 / 12, 1 / 16, 1 / 32, 1 / 64, 1 / 96, 1 / 128]
+    budget_s = 30 if quick else 150  # skip a scene's finer meshes once one run takes longer
     rows = []
     for name, make, length, err in scenes():
+        over = False
         for frac in fractions:
+            if over:
+                break
             for quality in (Quality.DRAFT, Quality.NORMAL, Quality.FINE):
                 if quality is not Quality.NORMAL and frac not in (1 / 16, 1 / 32):
                     continue
@@ -75,6 +79,7 @@ def main(quick: bool = False) -> None:
                 rows.append((name, sc.mesh.n_vertices, quality.value, pv.result.nit, t_mesh, wall, peak,
                              pv.result.status.value, e, unit))
                 print(rows[-1], flush=True)
+                over = over or wall > budget_s
     head = ("| scene | vertices | tol preset | iterations | mesh+metric s | total s | peak MiB | status "
             "| error vs theory |\n|---|---|---|---|---|---|---|---|---|")
     body = "\n".join(f"| {a} | {b} | {c} | {d} | {e:.2f} | {f:.2f} | {g:.0f} | {h} | {i:+.3g} {j} |"
@@ -89,6 +94,7 @@ def main(quick: bool = False) -> None:
             f"python {platform.python_version()}{', quick' if quick else ''})\n"
             "lambda_par = 0.8, nu = 1/2; disks R = 10 mm, t/R = 0.02; cone/anti-cone 20 mm, t/l = 0.02; "
             "bi-strips 20 x 10 mm, t/l = 0.01. Seeds: exact isometries (flat for the bi-strips).\n\n"
+            f"Finer meshes of a scene are skipped once one run exceeds {budget_s} s.\n\n"
             f"{head}\n{body}\n{scaling}")
     print(text)
     with open(Path(__file__).with_name("RESULTS.md"), "a") as fh:

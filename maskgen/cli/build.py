@@ -8,7 +8,7 @@ import click
 
 from maskgen.cli.disk import DISK_KEYS, DISK_OUTPUT_KEYS, run_disk
 from maskgen.cli.layouts import PATTERNS
-from maskgen.cli.options import OUTPUT_DEFAULTS, material_options, output_options, sheet_options
+from maskgen.cli.options import material_options, output_options, sheet_options
 from maskgen.cli.patterns import OUTPUT_KEYS, run
 from maskgen.errors import TemplateError
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import click
@@ -50,8 +51,6 @@ def check(ctx, file, lam_par, nu, angle_tol, mismatch_tol, min_length, json_out,
     if nu is None:
         nu = material_meta.get("nu", 0.5)
     director_deg = float((meta or {}).get("director_deg", 0.0)) if isinstance(meta, dict) else 0.0
-    import math
-
     result = check_geometry(lit, sheet, Material(lam_par, nu), director_rad=math.radians(director_deg),
                             angle_tol_deg=angle_tol, mismatch_tol=mismatch_tol,
                             min_length_mm=min_length)

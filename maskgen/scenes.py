@@ -60,6 +60,11 @@ class Scene:
     layout: Layout | None = None
     design: Any = None
     predictions: dict = field(default_factory=dict)
+    start: np.ndarray | None = None  # where the relaxation starts (default: the seed)
+
+    @property
+    def start_name(self) -> str:
+        return self.seed_name if self.start is None else f"{self.seed_name}, smoothed"
 
 
 def _check_thickness(t: float, length: float) -> float:
@@ -80,15 +85,32 @@ def layout_scene(layout: Layout, *, thickness: float, element_size: float) -> Sc
     t = _check_thickness(thickness, length)
     mesh = mesh_layout(layout, size=element_size)
     metric = onoff_metric(mesh, layout, t)
+    start = None
     if layout.name in ("cone", "anticone", "array"):
         from maskgen.isometry import isometric_shape
 
         seed, name = isometric_shape(layout, mesh.points), (
             "pyramid" if layout.name != "anticone" else "saddle")
+        if layout.name != "array":
+            start = _smoothed(seed, mesh.points)
     else:
         seed, name = np.column_stack([mesh.points, np.zeros(len(mesh.points))]), "flat"
     return Scene("onoff", mesh, metric, seed, name, length, t, layout=layout,
-                 predictions=dict(layout.predictions))
+                 predictions=dict(layout.predictions), start=start)
+
+
+def _smoothed(seed: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """The isometry's height refitted as ``r (a0 + a2 cos 2 phi)`` about the tip.
+
+    The folds of the pyramid/saddle are what Newton spends its iterations unfolding;
+    this smooth cone (or two-lobed saddle) of the same amplitude starts past them
+    (measured: anti-cone 234 -> 98 iterations, cone 44 -> 33, same final energy).
+    """
+    r = np.hypot(reference[:, 0], reference[:, 1])
+    phi = np.arctan2(reference[:, 1], reference[:, 0])
+    basis = np.column_stack([r, r * np.cos(2 * phi)])
+    coef, *_ = np.linalg.lstsq(basis, seed[:, 2], rcond=None)
+    return np.column_stack([seed[:, 0], seed[:, 1], basis @ coef])
 
 
 def disk_scene(design, *, thickness: float, element_size: float,
@@ -130,7 +152,8 @@ def run_preview(scene: Scene, *, model: Model = Model.SHELL, tol: float = 1e-8,
     if model is Model.ISOMETRY:
         x, result = scene.seed, None
     else:
-        result = relax(energy, scene.seed, tol=tol, max_iter=max_iter, seed=seed, callback=callback)
+        start = scene.seed if scene.start is None else scene.start
+        result = relax(energy, start, tol=tol, max_iter=max_iter, seed=seed, callback=callback)
         x = result.x
     parts = energy.parts(x)
     faces = scene.mesh.faces

@@ -140,7 +140,7 @@ def relax(thickness, quality, mesh_size, tol, max_iter, model, seed, outs, repor
           else layout_scene(obj, thickness=t, element_size=size))
     click.echo(f"relax {name}: {sc.mesh.n_vertices} vertices, {sc.mesh.n_faces} faces (element "
                f"{size:.3g} mm, min angle {sc.mesh.min_angle_deg:.1f} deg), t = {t:.4g} mm "
-               f"(t/L = {t / sc.length_mm:.3g}), seed: {sc.seed_name}", err=True)
+               f"(t/L = {t / sc.length_mm:.3g}), start: {sc.start_name}", err=True)
 
     def progress(it, energy, gnorm):
         click.echo(f"  iteration {it}: energy {energy:.6g}, |grad| {gnorm:.3g}", err=True)
@@ -150,7 +150,7 @@ def relax(thickness, quality, mesh_size, tol, max_iter, model, seed, outs, repor
     res = pv.result
     if res is not None:
         click.echo(f"  {res.status.value}: {res.message}", err=True)
-        answered = f"shell relaxation (stretch + bend) seeded by the {sc.seed_name}"
+        answered = f"shell relaxation (stretch + bend) started from the {sc.start_name} isometry"
     else:
         answered = f"exact isometry ({sc.seed_name}), no relaxation"
     measured = measure(pv)

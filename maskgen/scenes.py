@@ -198,8 +198,10 @@ def measure(preview: Preview) -> dict:
             np.fill_diagonal(d, np.inf)
             radius = min(radius, 0.45 * float(d.min()))
         out["tip_radius_mm"] = radius
+        defect, _ = angle_defects(x, mesh.faces)  # once for all tips
         out["tips"] = [{"x_mm": t.x_mm, "y_mm": t.y_mm, "predicted_deg": math.degrees(t.angle_rad),
-                        "measured_deg": math.degrees(total_curvature_near(x, mesh, (t.x_mm, t.y_mm), radius))}
+                        "measured_deg": math.degrees(total_curvature_near(
+                            x, mesh, (t.x_mm, t.y_mm), radius, defect))}
                        for t in tips]
         far = np.ones(mesh.n_vertices, bool)
         for p in pts:

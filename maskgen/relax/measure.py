@@ -55,10 +55,13 @@ def gauss_curvature(x: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return defect / np.maximum(area, 1e-300)
 
 
-def total_curvature_near(x: np.ndarray, mesh: Mesh, centre_mm, radius_mm: float) -> float:
+def total_curvature_near(x: np.ndarray, mesh: Mesh, centre_mm, radius_mm: float,
+                         defect: np.ndarray | None = None) -> float:
     """Sum of angle defects (rad) of interior vertices within ``radius_mm`` of a
-    reference point: by Gauss-Bonnet, the tip's deficit (> 0) or minus its surplus."""
-    defect, _ = angle_defects(x, mesh.faces)
+    reference point: by Gauss-Bonnet, the tip's deficit (> 0) or minus its surplus.
+    ``defect`` (from :func:`angle_defects`) may be passed to measure many tips at once."""
+    if defect is None:
+        defect, _ = angle_defects(x, mesh.faces)
     d = np.hypot(*(mesh.points - np.asarray(centre_mm, float)).T)
     sel = (d <= radius_mm) & np.isfinite(defect)
     return float(defect[sel].sum())

@@ -165,10 +165,9 @@ def render_disk(lambda_at: Callable[[np.ndarray], np.ndarray], radius: float, ho
         g = np.where(inside, g, 0).astype(np.uint16 if bits == 16 else np.uint8)
         # lambda each level delivers, via a table over the levels that occur
         used = np.unique(g[inside])
-        delivered_of = dict(zip(used.tolist(), np.atleast_1d(calibration.grey_to_lambda(used, bits)).tolist()))
         requested = np.interp(rr[inside], R, lam)
         lut = np.zeros(full_scale + 1)
-        lut[used] = [delivered_of[u] for u in used.tolist()]
+        lut[used] = np.atleast_1d(calibration.grey_to_lambda(used, bits))
         q_err = float(np.max(np.abs(lut[g[inside]] - requested))) if inside.any() else 0.0
         delivered = np.asarray(calibration.grey_to_lambda(
             np.clip(np.rint(grey_exact), math.ceil(lo_g - 1e-9), math.floor(hi_g + 1e-9)), bits), float)

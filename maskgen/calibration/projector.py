@@ -28,7 +28,8 @@ from maskgen.calibration import _fitting as fit
 from maskgen.calibration.csvdata import ProjectorData
 from maskgen.calibration.gamma import GAMMA_PARAMETERS, GammaFit, fit_gamma
 from maskgen.calibration.metadata import CalibrationMetadata
-from maskgen.calibration.response import check_bits, full_scale, quantise
+from maskgen.calibration.response import MeasuredIn, check_bits, full_scale, quantise
+from maskgen.calibration.response import measured_in as check_measured_in
 from maskgen.errors import CalibrationError
 
 MIN_GREYS = len(GAMMA_PARAMETERS) + 1
@@ -97,6 +98,10 @@ class ProjectorCalibration:
         Bit depth of the grey levels in ``data`` (8 or 16).
     metadata : CalibrationMetadata
     monotone_sigma : float
+    measured_in : MeasuredIn
+        Whether the readings were taken through the video input (``video``, the
+        default) or in a DMD pattern mode (``patterns``); decides how
+        ``maskgen frames`` may use the curve (see :mod:`maskgen.projector.dose`).
     """
 
     data: ProjectorData
@@ -107,9 +112,11 @@ class ProjectorCalibration:
     bits: int = 8
     metadata: CalibrationMetadata = CalibrationMetadata()
     monotone_sigma: float = 3.0
+    measured_in: MeasuredIn = MeasuredIn.VIDEO
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "model", _model(self.model))
+        object.__setattr__(self, "measured_in", check_measured_in(self.measured_in))
         object.__setattr__(self, "bits", check_bits(self.bits))
         if not np.array_equal(self.table.knots_grey, self.bins.x):
             raise CalibrationError("projector table knots must sit at the bin grey levels")
@@ -144,7 +151,8 @@ class ProjectorCalibration:
                 + ("" if g.status == 0 else f" ({g.message})") if g.success else g.message)
         return "\n".join([
             f"projector {self.data.source}: {self.data.grey.size} readings, {self.bits}-bit grey "
-            f"[{g_lo:g}, {g_hi:g}] -> [{i_lo:.6g}, {i_hi:.6g}] mW/cm2, model {self.model.value}",
+            f"[{g_lo:g}, {g_hi:g}] -> [{i_lo:.6g}, {i_hi:.6g}] mW/cm2, model {self.model.value}, "
+            f"measured in {self.measured_in.value} mode",
             f"  noise {b.noise_std:.3g} mW/cm2 ({b.noise_source})",
             f"  table: R2={self.table.quality.r_squared:.6f}",
             f"  gamma: {gamma}",
@@ -214,7 +222,8 @@ def _model(model) -> ProjectorModel:
 def fit_projector(data: ProjectorData, *, model: ProjectorModel | str = ProjectorModel.TABLE,
                   bits: int | None = None, monotone_sigma: float = 3.0,
                   wavelength_nm: float | None = None,
-                  date: str | None = None) -> ProjectorCalibration:
+                  date: str | None = None,
+                  measured_in: MeasuredIn | str = MeasuredIn.VIDEO) -> ProjectorCalibration:
     """Fit the projector response grey -> intensity to power-meter readings.
 
     Parameters
@@ -231,6 +240,9 @@ def fit_projector(data: ProjectorData, *, model: ProjectorModel | str = Projecto
         Wavelength of the meter reading, nm.
     date : str, optional
         ISO date of the measurement.
+    measured_in : {"video", "patterns"}
+        How the levels were shown while the meter read them: grey frames through the
+        video input, or a DMD pattern mode.
 
     Returns
     -------
@@ -243,6 +255,7 @@ def fit_projector(data: ProjectorData, *, model: ProjectorModel | str = Projecto
         scale, all-dark readings, or intensities that fall with grey beyond noise.
     """
     model = _model(model)
+    mode = check_measured_in(measured_in)
     metadata = CalibrationMetadata(wavelength_nm=wavelength_nm, date=date)
     grey, intensity = data.grey, data.intensity_mw_cm2
     if bits is None:
@@ -272,4 +285,4 @@ def fit_projector(data: ProjectorData, *, model: ProjectorModel | str = Projecto
     table = ProjectorTable(x, knots, fit.FitQuality.from_fit(intensity, at_points, x.size))
     bins = fit.Bins(x, mean, std, sem, count, noise, source)
     return ProjectorCalibration(data, bins, table, gamma, model, bits, metadata,
-                                float(monotone_sigma))
+                                float(monotone_sigma), mode)

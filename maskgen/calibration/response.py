@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import Enum
 from typing import Protocol
 
 import numpy as np
@@ -16,6 +17,29 @@ from maskgen.calibration import _fitting as fit
 from maskgen.errors import CalibrationError
 
 BIT_DEPTHS = (8, 16)
+
+
+class MeasuredIn(str, Enum):
+    """How a projector response was measured (PHYSICS.md's dose section; docs/dose.md).
+
+    ``VIDEO``: grey frames through the video input (HDMI / DisplayPort), where the
+    controller applies a gamma-like curve; ``PATTERNS``: levels shown in a DMD pattern
+    mode (bit-planes or time-weighted 8-bit patterns), where the dose is set by mirror
+    on-time.  A ``VIDEO`` table must not be applied to pattern levels; it still gives
+    the full-on intensity and the black level.
+    """
+
+    VIDEO = "video"
+    PATTERNS = "patterns"
+
+
+def measured_in(value) -> MeasuredIn:
+    """Validate a measurement mode (``"video"`` or ``"patterns"``)."""
+    try:
+        return MeasuredIn(value)
+    except ValueError:
+        raise CalibrationError(f"measured_in={value!r} must be one of "
+                               f"{', '.join(m.value for m in MeasuredIn)}") from None
 
 
 def check_bits(bits) -> int:

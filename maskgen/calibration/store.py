@@ -5,7 +5,7 @@ Layout (``schema_version`` 1)::
     {"schema": "maskgen-calibration", "schema_version": 1, "maskgen_version": "...",
      "material":  {"model", "units", "domain_mw_cm2", "lambda_range", "metadata",
                    "settings", "data", "bins", "pchip", "hill"} or null,
-     "projector": {"model", "units", "bits", "grey_range", "intensity_range_mw_cm2",
+     "projector": {"model", "measured_in", "units", "bits", "grey_range", "intensity_range_mw_cm2",
                    "metadata", "settings", "data", "bins", "table", "gamma"} or null}
 
 Everything a curve needs is stored (raw points, binned means, PCHIP knots, fitted
@@ -146,7 +146,8 @@ def material_from_dict(d: dict) -> MaterialCalibration:
 def projector_to_dict(p: ProjectorCalibration) -> dict:
     """JSON-ready dict of a projector calibration."""
     return {
-        "model": p.model.value, "units": PROJECTOR_UNITS, "bits": p.bits,
+        "model": p.model.value, "measured_in": p.measured_in.value, "units": PROJECTOR_UNITS,
+        "bits": p.bits,
         "grey_range": list(p.grey_range(p.bits)),
         "intensity_range_mw_cm2": list(p.intensity_range_mw_cm2),
         "metadata": p.metadata.as_dict(), "settings": {"monotone_sigma": p.monotone_sigma},
@@ -170,7 +171,9 @@ def projector_from_dict(d: dict) -> ProjectorCalibration:
     gamma = GammaFit(**_read_result(d["gamma"], GAMMA_PARAMETERS), g_max=float(d["gamma"]["g_max"]))
     return ProjectorCalibration(data, _read_bins(d["bins"], "grey", "intensity"), table, gamma,
                                 d["model"], int(d["bits"]), CalibrationMetadata(**d["metadata"]),
-                                float(d["settings"]["monotone_sigma"]))
+                                float(d["settings"]["monotone_sigma"]),
+                                # files written before 'measured_in' existed were video tables
+                                d.get("measured_in", "video"))
 
 
 def to_json_dict(calibration: Calibration) -> dict:

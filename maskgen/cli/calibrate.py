@@ -82,17 +82,28 @@ def material(csv, out, plot, wavelength_nm, date, force, model, temperature_c, e
 @calibrate.command(help="""Projector response grey -> intensity from a power-meter CSV.
 
 Columns: grey, intensity_mw_cm2. A monotone table (default) or a gamma fit.
+--measured-in says how the levels were shown while the meter read them: 'video'
+(grey frames through HDMI/DisplayPort, where the projector applies its gamma) or
+'patterns' (a DMD pattern mode: bit-planes or 8-bit patterns, dose linear in mirror
+on-time). 'maskgen frames' uses a video table for video frames only; for pattern modes
+it takes just the full-on intensity and the black level from it, and levels are
+linear in on-time. A 'patterns' table is used as measured in pattern modes and
+refused for video frames.
 
 \b
 Example:
-  maskgen calibrate projector power.csv --out cal.json --plot""")
+  maskgen calibrate projector power.csv --out cal.json --plot
+  maskgen calibrate projector dmd-power.csv --measured-in patterns --out cal.json""")
 @click.argument("csv", type=click.Path(dir_okay=False))
 @_apply(_common)
 @click.option("--model", type=click.Choice(["table", "gamma"]), default="table", show_default=True,
               help="Curve used to invert intensity -> grey.")
 @click.option("--bits", type=click.Choice(["8", "16"]), default=None,
               help="Grey depth of the data. [default: from the largest grey level]")
-def projector(csv, out, plot, wavelength_nm, date, force, model, bits):
+@click.option("--measured-in", "measured_in", type=click.Choice(["video", "patterns"]), default="video",
+              show_default=True, help="How the levels were shown while measuring: video input "
+              "(gamma applied) or a DMD pattern mode (linear in on-time).")
+def projector(csv, out, plot, wavelength_nm, date, force, model, bits, measured_in):
     from maskgen.calibration import fit_projector, plot_projector, read_projector_csv, update_calibration
 
     if not Path(csv).exists():
@@ -102,7 +113,7 @@ def projector(csv, out, plot, wavelength_nm, date, force, model, bits):
     if plot_path:
         check_writable(plot_path, force)
     fit = fit_projector(read_projector_csv(csv), model=model, bits=None if bits is None else int(bits),
-                        wavelength_nm=wavelength_nm, date=date)
+                        wavelength_nm=wavelength_nm, date=date, measured_in=measured_in)
     update_calibration(out, projector=fit, force=force)
     click.echo(fit.summary())
     click.echo(f"wrote {out} (projector calibration)")

@@ -182,8 +182,10 @@ def build_setup(spec, device_text, geometry, calibration_text, flat, flat_smooth
     m, options = resolve_mode(device, mode or spec.mode, bits if bits is not None else spec.bits,
                               dither or spec.dither,
                               supersample if supersample is not None else spec.supersample)
-    setup = Setup(device, homography, response, flat_field, m, options, led or spec.led or "uv", units)
+    setup = Setup(device, homography, response, flat_field, m, options, led or spec.led or "uv", units,
+                  material=None if cal is None else cal.material)
     prov["units"] = units
+    prov["dose_model"] = setup.levels.describe()  # refuses a pattern-mode table for video frames
     return setup, prov, camera, photo, _exposure_default(cal)
 
 
@@ -267,9 +269,12 @@ Examples:
               help="Output folder for frame_NNNN.png and manifest.json.")
 @click.option("--preview", is_flag=True, help="Also write preview.png: the frames over the calibration photo.")
 @click.option("--photo", default=None, help="Photo for --preview. [default: the one in --geometry]")
+@click.option("--allow-dose-error", is_flag=True,
+              help="Write the frames even if a grey-scale step's delivered dose misses the design "
+                   "(|deviation| median > 2 % or p95 > 5 %).")
 @click.option("--force", is_flag=True, help="Overwrite existing files.")
 def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits, dither, supersample,
-           led, out, preview, photo, force, **step_opts):
+           led, out, preview, photo, allow_dose_error, force, **step_opts):
     from maskgen import __version__
     from maskgen.projector.manifest import Manifest, pack_images, schedule
     from maskgen.projector.sequence import prepare_step, read_sequence
@@ -316,6 +321,13 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
                   "mode": setup.mode.value, "led": setup.led,
                   "frame_options": {"bits": setup.options.bits, "dither": setup.options.dither.value,
                                     "supersample": setup.options.supersample}}
+    blocks = schedule(prepared, setup)
+    doses, failed = _dose_checks(prepared, blocks, setup, allow_dose_error)
+    if failed:
+        return 1
+    manifest = Manifest(provenance, prepared, blocks, setup)
+    for entry, dose in zip(manifest.steps, doses):
+        entry["checks"] = {**entry["checks"], "dose": dose}
     if photo_img is not None:
         from maskgen.projector.preview import preview_png
 
@@ -323,8 +335,6 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
                            setup.homography, camera, meta={"maskgen_version": __version__})
         atomic_write(preview_path, blob, force=force)
         click.echo(f"wrote {preview_path} (registration preview)")
-    blocks = schedule(prepared, setup)
-    manifest = Manifest(provenance, prepared, blocks, setup)
     out.mkdir(parents=True, exist_ok=True)
     atomic_write(manifest_path, manifest.dumps(), force=True)
     for record, placed in pack_images(blocks, setup, version=__version__):
@@ -341,6 +351,31 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
     total = manifest.to_dict().get("totals", {})
     click.echo(f"wrote {manifest_path} ({len(manifest.frames)} frame(s), {len(blocks)} block(s), "
                f"{total.get('wall_time_s', 0):.6g} s in all)")
+
+
+def _dose_checks(prepared, blocks, setup, allow: bool) -> tuple[list[dict], bool]:
+    """The dose check of every step, printed (before anything is written); and whether one failed."""
+    from maskgen.projector.dose import step_doses, summarise
+
+    failed = False
+    doses = step_doses(prepared, blocks, setup)
+    for k, (step, dose) in enumerate(zip(prepared, doses)):
+        click.echo(f"step {k + 1} {summarise(dose)}")
+        warning = (dose.get("black_level") or {}).get("warning")
+        if warning:
+            click.echo(f"  warning: step {k + 1}: {warning}")
+        if not dose["passed"]:
+            s = dose["delivered_over_design"]
+            text = (f"step {k + 1} ({step.name}): the delivered dose misses the design: |deviation| "
+                    f"median {100 * s['median_abs']:.2f} % (limit 2 %), p95 {100 * s['p95_abs']:.2f} % "
+                    f"(limit 5 %)")
+            if allow:
+                click.echo(f"  warning: {text}; written anyway (--allow-dose-error)")
+            else:
+                click.echo(f"maskgen: error: {text}; nothing written (more bits, a measured "
+                           "response, or --allow-dose-error)", err=True)
+                failed = True
+    return doses, failed
 
 
 def _report_step(k: int, n: int, step, setup) -> None:

@@ -12,9 +12,10 @@ The stages, in this order, each logged (``Frame.log``) for the manifest:
 2. **flat_field** -- the field is clipped to its minimum over the lit mirrors
    (:mod:`maskgen.projector.flatfield`); intensities are expressed as fractions of
    the usable maximum, then attenuated mirror by mirror.
-3. **response** -- the projector's grey -> intensity response (the calibration's
-   projector part, or linear) turns the commanded intensity into a fraction of full
-   scale.
+3. **response** -- the level model of the mode the frame is shown in
+   (:mod:`maskgen.projector.dose`) turns the commanded intensity into a fraction of
+   full scale: the measured response for video frames, linear in mirror on-time
+   between the black level and full on for DMD pattern modes.
 4. **quantise** -- to the frame's bit depth: rounding, ordered (Bayer 8 x 8) dithering
    at any depth, or Floyd-Steinberg error diffusion to 1 bit.
 5. device packing happens later (:mod:`maskgen.projector.bitplanes`).
@@ -37,6 +38,7 @@ from PIL import Image
 
 from maskgen.errors import RenderError
 from maskgen.projector.designs import ExposureDesign
+from maskgen.projector.dose import FrameMode, LevelModel, level_model
 from maskgen.projector.flatfield import FlatCorrection, FlatField, flat_correction
 from maskgen.projector.geometry import Homography
 from maskgen.projector.pixels import ProjectorGrid
@@ -240,7 +242,7 @@ def usable_maximum(warped: Warped, grid: ProjectorGrid, response,
 
 def render_frame(design: ExposureDesign, grid: ProjectorGrid, homography: Homography, response,
                  flat: FlatField | None = None, options: FrameOptions = FrameOptions(), *,
-                 dose_scale: float = 1.0) -> Frame:
+                 dose_scale: float = 1.0, levels: LevelModel | None = None) -> Frame:
     """Render one design into the native grid of a projector (all stages).
 
     Parameters
@@ -259,6 +261,10 @@ def render_frame(design: ExposureDesign, grid: ProjectorGrid, homography: Homogr
     dose_scale : float
         Requested / delivered exposure time (the schedule's rounding), multiplied into
         the commanded intensity so the dose is kept.
+    levels : LevelModel, optional
+        How levels become light in the mode the frame is shown in
+        (:func:`maskgen.projector.dose.level_model`: linear in on-time for DMD pattern
+        modes); default: ``response`` as measured (video frames).
 
     Raises
     ------
@@ -266,12 +272,19 @@ def render_frame(design: ExposureDesign, grid: ProjectorGrid, homography: Homogr
         Design outside the field, or asking for more than the usable maximum intensity.
     """
     warped = warp(design, grid, homography, options.supersample)
-    return finish(warped, grid, homography, response, flat, options, dose_scale=dose_scale)
+    return finish(warped, grid, homography, response, flat, options, dose_scale=dose_scale,
+                  levels=levels)
 
 
 def finish(warped: Warped, grid: ProjectorGrid, homography: Homography, response,
-           flat: FlatField | None, options: FrameOptions, *, dose_scale: float = 1.0) -> Frame:
-    """Stages 2-4 (flat field, response, quantisation) and the checks."""
+           flat: FlatField | None, options: FrameOptions, *, dose_scale: float = 1.0,
+           levels: LevelModel | None = None) -> Frame:
+    """Stages 2-4 (flat field, response, quantisation) and the checks.
+
+    ``levels`` is the level model of the mode the frame is shown in
+    (:func:`maskgen.projector.dose.level_model`); without it the response is applied as
+    measured, as for video frames.
+    """
     design, coverage = warped.design, warped.coverage
     usable, correction = usable_maximum(warped, grid, response, flat)
     lo_i, full = map(float, response.intensity_range_mw_cm2)
@@ -295,36 +308,34 @@ def finish(warped: Warped, grid: ProjectorGrid, homography: Homography, response
     command = np.clip(u, 0.0, 1.0) * correction.attenuation  # fraction of full scale
     log.append({"stage": "flat_field", **correction.describe(full), "dose_scale": dose_scale,
                 "clipped_to_usable_max_px": clipped_top})
-    # -- response ---------------------------------------------------------------------
+    # -- response: the level model of the frame mode (maskgen.projector.dose) ---------------
+    model = levels if levels is not None else level_model(response, FrameMode.VIDEO, options.bits)
     intensity_cmd = command * full
     lit_px = intensity_cmd > 0
-    below = lit_px & (intensity_cmd < lo_i)
+    below = lit_px & (intensity_cmd < model.black_mw_cm2)
     fraction = np.zeros(grid.shape)
     if lit_px.any():
-        clamped = np.clip(intensity_cmd[lit_px], lo_i, full)
-        fraction[lit_px] = np.asarray(response.grey(clamped, 16), dtype=float) / 65535.0
-    log.append({"stage": "response", "model": type(response).__name__,
+        fraction[lit_px] = model.fraction(intensity_cmd[lit_px])
+    log.append({"stage": "response", **model.describe(),
                 "intensity_range_mw_cm2": [lo_i, full], "reference_point": "field centre",
                 "below_black_level_px": int(below.sum())})
     # -- quantise ---------------------------------------------------------------------
-    levels = quantise(fraction, options)
+    level_array = quantise(fraction, options)
     full_level = options.full_level
     log.append({"stage": "quantise", "bits": options.bits, "dither": options.dither.value,
-                "max_level_error": float(np.max(np.abs(levels - fraction * full_level), initial=0.0))
+                "max_level_error": float(np.max(np.abs(level_array - fraction * full_level), initial=0.0))
                 if options.dither is Quantiser.ROUND else None})
-    on = levels > 0
+    on = level_array > 0
     delivered = np.zeros(grid.shape)
     if on.any():
-        g16 = levels[on].astype(float) * (65535.0 / full_level)
-        if hasattr(response, "grey_range"):  # a response measured over part of the scale
-            g16 = np.clip(g16, *response.grey_range(16))
-        delivered[on] = np.asarray(response.intensity(g16, 16), dtype=float)
+        delivered[on] = model.intensity(level_array[on].astype(float) / full_level)
     relative = flat.field / correction.field_reference if flat is not None else 1.0
     delivered = delivered * relative / dose_scale
-    frame = Frame(levels, options.bits, coverage, target, delivered, lit, usable, tuple(log), {})
+    frame = Frame(level_array, options.bits, coverage, target, delivered, lit, usable, tuple(log), {})
     checks = area_check(frame, design, grid, homography)
     checks["roundtrip"] = roundtrip_check(frame, design, grid, homography, options)
-    return Frame(levels, options.bits, coverage, target, delivered, lit, usable, tuple(log), checks)
+    return Frame(level_array, options.bits, coverage, target, delivered, lit, usable, tuple(log),
+                 checks)
 
 
 def mirror_areas_mm2(grid: ProjectorGrid, homography: Homography) -> np.ndarray:

@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 import sys
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -39,6 +40,7 @@ from maskgen.errors import DesignError, TemplateError
 from maskgen.projector.bitplanes import ExposurePlan, Mode, plan_exposure
 from maskgen.projector.designs import ExposureDesign
 from maskgen.projector.devices import Device, ExposureError, Packing
+from maskgen.projector.dose import FrameMode, LevelModel, level_model
 from maskgen.projector.flatfield import FlatField
 from maskgen.projector.frames import Frame, FrameOptions, finish, usable_maximum, warp
 from maskgen.projector.geometry import Homography
@@ -207,7 +209,8 @@ class Setup:
     """What every step of a run shares.
 
     ``response`` is a ProjectorResponse; ``units`` is ``"mW/cm2"`` or ``"relative"``
-    (no calibration: 1 = full on at the field centre).
+    (no calibration: 1 = full on at the field centre); ``material`` (optional) is the
+    material curve, used to say what the black level does to dark regions.
     """
 
     device: Device
@@ -218,10 +221,28 @@ class Setup:
     options: FrameOptions
     led: str = "uv"
     units: str = "mW/cm2"
+    material: Any = None  # MaterialCalibration: the lambda_par the black level causes
 
     @property
     def grid(self):
         return self.device.grid
+
+    @property
+    def frame_mode(self) -> FrameMode:
+        """Video frames for video projectors; DMD pattern modes (linear in on-time) otherwise."""
+        return FrameMode.VIDEO if self.device.packing is Packing.GREY else FrameMode.PATTERNS
+
+    @cached_property
+    def levels(self) -> LevelModel:
+        """How this run's levels become light (:func:`maskgen.projector.dose.level_model`).
+
+        Raises
+        ------
+        CalibrationError
+            A pattern-mode response used for video frames, or a table short of full scale.
+        """
+        return level_model(self.response, self.frame_mode, self.options.bits,
+                           device_name=self.device.name)
 
 
 def resolve_mode(device: Device, mode: str | None, bits: int | None, dither: str | None,
@@ -316,7 +337,7 @@ def prepare_step(setup: Setup, spec: StepSpec, design: ExposureDesign, *,
     plan = plan_exposure(max(1, round(exposure_s * 1e6)), setup.mode, setup.options.bits,
                          setup.device, max_pattern_us=spec.max_pattern_exposure_us)
     frame = finish(warped, grid, setup.homography, setup.response, setup.flat, setup.options,
-                   dose_scale=plan.dose_scale)
+                   dose_scale=plan.dose_scale, levels=setup.levels)
     reset = None
     if spec.reset_s > 0:
         reset = plan_exposure(max(1, round(spec.reset_s * 1e6)), Mode.DITHER, 1, setup.device,

@@ -17,6 +17,8 @@ import math
 import numpy as np
 from scipy.special import ellipeinc, ellipkinc, gamma
 
+from maskgen.errors import DesignError
+
 #: Taylor coefficients: int_0^x sqrt(sin u) du = x**1.5 * sum_k C_k x**(2k)  (exact rationals).
 _SQRT_SIN_SERIES = np.array([
     2 / 3, -1 / 42, 1 / 7920, -1 / 181440, -67 / 275788800, -1 / 65286144,
@@ -41,7 +43,9 @@ def ellipeinc_m_gt_1(phi, m: float) -> np.ndarray:
     root = math.sqrt(m)
     sin_beta = root * np.sin(phi)
     if np.any(np.abs(sin_beta) > 1 + 1e-15):
-        raise ValueError(f"E(phi|m={m}) is complex for |sin phi| > 1/sqrt(m)")
+        worst = float(np.max(np.abs(np.sin(phi))))
+        raise DesignError(f"E(phi|m={m}) is complex for |sin phi| > 1/sqrt(m) = {1 / root:.6g}; "
+                          f"got |sin phi| up to {worst:.6g}")
     beta = np.arcsin(np.clip(sin_beta, -1.0, 1.0))
     return root * ellipeinc(beta, 1 / m) - (m - 1) / root * ellipkinc(beta, 1 / m)
 
@@ -54,6 +58,10 @@ def sqrt_sin_integral(x) -> np.ndarray:
     since the difference of elliptic integrals loses digits like ``x**-1.5``.
     """
     x = np.asarray(x, float)
+    if x.size and not (np.all(np.isfinite(x)) and x.min() >= 0 and x.max() <= math.pi * (1 + 1e-12)):
+        raise DesignError(f"x in [{x.min():.6g}, {x.max():.6g}] must lie in [0, pi]: "
+                          "int_0^x sqrt(sin u) du is real only there")
+    x = np.clip(x, 0.0, math.pi)  # the tolerance above is rounding of rho / A
     closed = 2.0 * (E_QUARTER_PI_M2 - ellipeinc_m_gt_1((math.pi - 2.0 * x) / 4.0, 2.0))
     xs = np.minimum(x, _SERIES_BELOW)
     series = xs ** 1.5 * np.polynomial.polynomial.polyval(xs * xs, _SQRT_SIN_SERIES)
@@ -81,7 +89,14 @@ def sphere_R(rho, curvature_radius: float) -> np.ndarray:
     i.e. ``R^(3/2) = (3/2) A^(3/2) S(rho/A)``; valid up to the far pole ``rho = pi A``.
     """
     a = float(curvature_radius)
-    return (1.5 * sqrt_sin_integral(np.asarray(rho, float) / a)) ** (2 / 3) * a
+    if not (math.isfinite(a) and a > 0):
+        raise DesignError(f"curvature_radius={curvature_radius!r} must be a finite number > 0 mm")
+    rho = np.asarray(rho, float)
+    if rho.size and not (np.all(np.isfinite(rho)) and rho.min() >= 0
+                         and rho.max() <= math.pi * a * (1 + 1e-12)):
+        raise DesignError(f"rho in [{rho.min():.6g}, {rho.max():.6g}] mm must lie in [0, pi A] = "
+                          f"[0, {math.pi * a:.6g}] mm (the cap ends at the far pole)")
+    return (1.5 * sqrt_sin_integral(rho / a)) ** (2 / 3) * a
 
 
 def _t_minus_sin(t) -> np.ndarray:
@@ -108,7 +123,7 @@ def sphere_R_integer_nu(rho, curvature_radius: float, nu: int) -> np.ndarray:
         return 2 * a * np.sin(x / 2)
     if nu == 2:
         return a * np.cbrt(0.75 * _t_minus_sin(2 * x))
-    raise ValueError(f"nu={nu!r} must be 0, 1 or 2")
+    raise DesignError(f"nu={nu!r} must be 0, 1 or 2 (other nu: sphere_R for 1/2, or the quadrature)")
 
 
 def cone_R(rho, sin_alpha: float, nu: float = 0.5) -> np.ndarray:

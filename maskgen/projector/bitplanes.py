@@ -25,6 +25,7 @@ from enum import Enum
 
 import numpy as np
 
+from maskgen.errors import RenderError
 from maskgen.projector.devices import Device, ExposureError
 
 #: Bit position -> channel name, TI order (DLPC350 programmer's guide pattern numbers).
@@ -32,6 +33,9 @@ BIT_NAMES = tuple(f"{c}{i}" for c in "GRB" for i in range(8))
 #: Channel (R=0, G=1, B=2) and bit within it, for each bit position 0..23.
 _CHANNEL = np.array([1] * 8 + [0] * 8 + [2] * 8)
 _SHIFT = np.tile(np.arange(8), 3)
+#: Longest exposure of one step, us (10**6 s, 11.6 days): far beyond any dose, and every
+#: on-time sum stays an exact int64 in a driver.
+MAX_EXPOSURE_US = 10**12
 
 
 class Mode(str, Enum):
@@ -49,9 +53,13 @@ class Mode(str, Enum):
 
 def bit_planes(levels: np.ndarray, bits: int) -> np.ndarray:
     """Integer levels ``(...)`` -> ``(bits, ...) bool``, plane ``k`` = bit ``k`` (LSB first)."""
-    lv = np.asarray(levels).astype(np.uint16)
-    if lv.size and int(lv.max()) >= 1 << bits:
-        raise ValueError(f"levels up to {int(lv.max())} do not fit in {bits} bits")
+    if isinstance(bits, bool) or not isinstance(bits, (int, np.integer)) or not 1 <= bits <= 16:
+        raise RenderError(f"bits={bits!r} must be an integer in [1, 16]")
+    lv = np.asarray(levels)
+    if lv.size and (int(lv.min()) < 0 or int(lv.max()) >= 1 << bits):
+        raise RenderError(f"levels in [{int(lv.min())}, {int(lv.max())}] do not fit in {bits} bits: "
+                          f"allowed [0, {(1 << bits) - 1}]")
+    lv = lv.astype(np.uint16)
     shifts = np.arange(bits, dtype=np.uint16).reshape((bits,) + (1,) * lv.ndim)
     return ((lv[None] >> shifts) & 1).astype(bool)
 
@@ -72,7 +80,7 @@ def pack_bits(planes: np.ndarray) -> np.ndarray:
     planes = np.asarray(planes, dtype=bool)
     n = planes.shape[0]
     if not 1 <= n <= 24:
-        raise ValueError(f"{n} planes: a 24-bit image holds 1 to 24 one-bit patterns")
+        raise RenderError(f"{n} planes: a 24-bit image holds 1 to 24 one-bit patterns")
     rgb = np.zeros(planes.shape[1:] + (3,), dtype=np.uint8)
     for p in range(n):
         rgb[..., _CHANNEL[p]] |= planes[p].astype(np.uint8) << int(_SHIFT[p])
@@ -90,7 +98,7 @@ def pack_bytes(frames: np.ndarray) -> np.ndarray:
     frames = np.asarray(frames, dtype=np.uint8)
     n = frames.shape[0]
     if not 1 <= n <= 3:
-        raise ValueError(f"{n} patterns: a 24-bit image holds 1 to 3 eight-bit patterns")
+        raise RenderError(f"{n} patterns: a 24-bit image holds 1 to 3 eight-bit patterns")
     rgb = np.zeros(frames.shape[1:] + (3,), dtype=np.uint8)
     for i, channel in enumerate((1, 0, 2)[:n]):
         rgb[..., channel] = frames[i]
@@ -179,12 +187,20 @@ def plan_exposure(total_us: int, mode: Mode | str, bits: int, device: Device, *,
     Raises
     ------
     ExposureError
-        A cap beyond the device limit, or patterns that would be shorter than the
-        device's minimum.
+        An exposure beyond :data:`MAX_EXPOSURE_US`, a cap beyond the device limit, or
+        patterns that would be shorter than the device's minimum.
     """
-    mode = Mode(mode)
+    try:
+        mode = Mode(mode)
+    except ValueError:
+        raise ExposureError(f"mode={mode!r} must be one of {', '.join(m.value for m in Mode)}") from None
     if isinstance(total_us, bool) or not isinstance(total_us, (int, np.integer)) or total_us < 1:
         raise ExposureError(f"exposure={total_us!r} us must be a whole number of us >= 1")
+    if total_us > MAX_EXPOSURE_US:
+        raise ExposureError(f"exposure={total_us} us must be at most {MAX_EXPOSURE_US} us "
+                            f"({MAX_EXPOSURE_US / 1e6:g} s)")
+    if isinstance(bits, bool) or not isinstance(bits, (int, np.integer)) or not 1 <= bits <= 16:
+        raise ExposureError(f"bits={bits!r} must be an integer in [1, 16]")
     total_us = int(total_us)
     cap = device.max_exposure_us
     if max_pattern_us is not None:

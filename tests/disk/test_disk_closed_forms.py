@@ -7,6 +7,7 @@ import pytest
 from scipy.integrate import quad
 
 from maskgen.disk import closed_forms as cf
+from maskgen.errors import DesignError
 
 mpmath.mp.dps = 30
 
@@ -29,8 +30,20 @@ def test_reciprocal_modulus_other_parameters(m):
 
 
 def test_reciprocal_modulus_refuses_complex_values():
-    with pytest.raises(ValueError, match="complex"):
+    with pytest.raises(DesignError, match="complex"):
         cf.ellipeinc_m_gt_1(1.0, 2.0)
+
+
+def test_out_of_domain_arguments_are_design_errors():
+    with pytest.raises(DesignError, match=r"must lie in \[0, pi A\]"):
+        cf.sphere_R(np.array([0.0, 10.0]), 3.0)  # past the far pole at 9.42 mm
+    with pytest.raises(DesignError, match="curvature_radius"):
+        cf.sphere_R(1.0, float("nan"))
+    with pytest.raises(DesignError, match=r"must lie in \[0, pi\]"):
+        cf.sqrt_sin_integral(-0.1)
+    with pytest.raises(DesignError, match="nu=3 must be 0, 1 or 2"):
+        cf.sphere_R_integer_nu(1.0, 3.0, 3)
+    assert issubclass(DesignError, ValueError)
 
 
 def test_eq9_constant_is_e_of_quarter_pi():

@@ -5,6 +5,8 @@ from hypothesis import given, settings, strategies as st
 from maskgen.projector.bitplanes import (BIT_NAMES, Mode, bit_planes, from_bit_planes,
                                          level_on_time_us, pack_bits, pack_bytes, plan_exposure,
                                          plane_exposures_us, unpack_bits, unpack_bytes)
+from maskgen.errors import RenderError
+from maskgen.projector.bitplanes import MAX_EXPOSURE_US
 from maskgen.projector.devices import ExposureError
 from tests.projector.conftest import small_device
 
@@ -90,3 +92,27 @@ def test_exposure_beyond_the_device_limit_refused():
     tiny = small_device(max_us=1000, min_us=200)
     with pytest.raises(ExposureError, match="use fewer bits"):
         plan_exposure(10_000_000, Mode.BITPLANES, 8, tiny)
+
+
+def test_out_of_range_packing_is_a_render_error():
+    with pytest.raises(RenderError, match=r"do not fit in 3 bits: allowed \[0, 7\]"):
+        bit_planes(np.array([0, 8]), 3)
+    with pytest.raises(RenderError, match=r"do not fit"):
+        bit_planes(np.array([-1, 2]), 3)
+    with pytest.raises(RenderError, match="bits=0"):
+        bit_planes(np.array([0]), 0)
+    with pytest.raises(RenderError, match="1 to 24 one-bit"):
+        pack_bits(np.zeros((25, 2, 2), bool))
+    with pytest.raises(RenderError, match="1 to 3 eight-bit"):
+        pack_bytes(np.zeros((4, 2, 2), np.uint8))
+
+
+def test_exposure_beyond_the_step_limit_refused_before_planning():
+    dev = small_device(max_us=2_000_000, min_us=100)
+    with pytest.raises(ExposureError, match=f"at most {MAX_EXPOSURE_US} us"):
+        plan_exposure(MAX_EXPOSURE_US + 1, Mode.BITPLANES, 8, dev)
+    with pytest.raises(ExposureError, match="mode='video' must be one of"):
+        plan_exposure(1_000_000, "video", 8, dev)
+    with pytest.raises(ExposureError, match="bits=0"):
+        plan_exposure(1_000_000, Mode.BITPLANES, 0, dev)
+    assert plan_exposure(MAX_EXPOSURE_US, Mode.GREY, 8, dev).repetitions == 500_000

@@ -4,7 +4,8 @@ import pytest
 from maskgen.projector.designs import from_layout
 from maskgen.projector.frames import FrameOptions, render_frame
 from maskgen.projector.geometry import Homography
-from maskgen.projector.pixels import ProjectorGrid
+from maskgen.errors import RenderError
+from maskgen.projector.pixels import MAX_MIRRORS, ProjectorGrid
 from maskgen.calibration.response import LinearResponse
 from maskgen.layout import Layout
 from maskgen.material import Material
@@ -80,3 +81,12 @@ def test_a_square_stays_square(layout, rotation_deg):
         rows, cols = np.nonzero(frame.levels)
         span = (np.ptp(rows) + 1) / (np.ptp(cols) + 1)
         assert span == pytest.approx(2.0 if layout == "diamond" else 1.0, rel=0.02)
+
+
+def test_grid_size_and_layout_refused_with_render_errors():
+    with pytest.raises(RenderError, match=r"width_px=0 must be an integer in \[1, 20000\]"):
+        ProjectorGrid(0, 10)
+    with pytest.raises(RenderError, match=f"at most {MAX_MIRRORS}"):
+        ProjectorGrid(20000, 20000)  # refused before the 400-million-mirror index is built
+    with pytest.raises(RenderError, match="layout='hex' must be one of"):
+        ProjectorGrid(10, 10, "hex")

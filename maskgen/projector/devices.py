@@ -13,13 +13,24 @@ an error, so a typo never silently falls back to a default::
                              image), "1bit" (one 1-bit image per bit-plane, Vialux
                              ALP style) or "grey" (a video projector: 8-bit grey frames)
     max_exposure_us  int     longest single-pattern exposure, us
-    min_exposure_us  int     shortest single-pattern exposure, us
+    min_exposure_us  int     shortest single-pattern exposure (a 1-bit pattern), us
     frame_rate_hz    float   input frame rate, Hz
     mm_per_px        float   sample-plane length of one column pitch, mm  } exactly
     homography       3x3     sample mm -> projector-plane px               } one of
 
+and one optional key::
+
+    min_exposure_us_by_bits  [int] x 8   shortest exposure of a 1-, 2-, ... 8-bit
+                             pattern, us: non-decreasing, the 1-bit entry equal to
+                             min_exposure_us, none beyond max_exposure_us.  A controller
+                             shows a b-bit pattern as b bit-planes, so its floor grows
+                             with b (DLPC350: 8333 us for 8 bits against 235 us for 1);
+                             without the key every depth is taken to need
+                             min_exposure_us (see :meth:`Device.min_exposure_for_bits`).
+
 The scale or homography is the fallback geometry when no camera calibration is given:
 the sample-plane origin then sits at the centre of the field, x right and y up.
+Where each shipped profile's figures come from: ``docs/devices.md``.
 """
 from __future__ import annotations
 
@@ -60,8 +71,11 @@ class Packing(str, Enum):
 
 
 KEYS = ("name", "width_px", "height_px", "pixel_layout", "pitch_um", "bit_depths", "packing",
-        "max_exposure_us", "min_exposure_us", "frame_rate_hz", "mm_per_px", "homography")
+        "max_exposure_us", "min_exposure_us", "frame_rate_hz", "mm_per_px", "homography",
+        "min_exposure_us_by_bits")
 REQUIRED = KEYS[:10]
+#: Bit depths a ``min_exposure_us_by_bits`` table covers (one entry each, 1-bit first).
+TABLE_BITS = 8
 
 
 def _int(source: str, key: str, value: Any, lo: int, hi: int) -> int:
@@ -92,6 +106,8 @@ class Device:
     Build one with :func:`parse_device` / :func:`read_device`; see the module docstring
     for the meaning and unit of every field.  ``homography`` is a ``(3, 3)`` tuple of
     tuples (sample mm -> projector plane px) or ``None`` when ``mm_per_px`` is given.
+    ``min_exposure_us_by_bits`` is ``None`` or 8 exposures, us (entry ``b - 1`` for a
+    ``b``-bit pattern).
     """
 
     name: str
@@ -106,6 +122,7 @@ class Device:
     frame_rate_hz: float
     mm_per_px: float | None = None
     homography: tuple | None = None
+    min_exposure_us_by_bits: tuple[int, ...] | None = None
     source: str = "<memory>"
     sha256: str | None = None
 
@@ -133,12 +150,32 @@ class Device:
                                 f"allowed: {', '.join(map(str, self.bit_depths))}")
         return int(bits)
 
+    def min_exposure_for_bits(self, bits: int) -> int:
+        """Shortest exposure of one ``bits``-bit pattern, us.
+
+        A bit-plane is a 1-bit pattern (``min_exposure_for_bits(1)``, the profile's
+        ``min_exposure_us``); one grey pattern of ``b`` bits needs entry ``b`` of the
+        profile's ``min_exposure_us_by_bits``, or ``min_exposure_us`` when the profile
+        has no such table.
+
+        Raises
+        ------
+        ExposureError
+            If the device does not take ``bits``-bit patterns.
+        """
+        bits = self.check_bits(bits)
+        if self.min_exposure_us_by_bits is None:
+            return self.min_exposure_us
+        return self.min_exposure_us_by_bits[bits - 1]
+
     def describe(self) -> dict:
         """Plain values for manifests (the profile's keys, plus source and checksum)."""
         return {"name": self.name, "width_px": self.width_px, "height_px": self.height_px,
                 "pixel_layout": self.pixel_layout.value, "pitch_um": self.pitch_um,
                 "bit_depths": list(self.bit_depths), "packing": self.packing.value,
                 "max_exposure_us": self.max_exposure_us, "min_exposure_us": self.min_exposure_us,
+                "min_exposure_us_by_bits": (None if self.min_exposure_us_by_bits is None
+                                            else list(self.min_exposure_us_by_bits)),
                 "frame_rate_hz": self.frame_rate_hz, "mm_per_px": self.mm_per_px,
                 "homography": None if self.homography is None else [list(r) for r in self.homography],
                 "source": self.source, "sha256": self.sha256}
@@ -173,6 +210,8 @@ def parse_device(data: Mapping[str, Any], source: str = "<device>", sha256: str 
         raise DeviceError(f"{source}: bit_depths={depths!r} must be a list of integers in [1, 8]")
     max_us = _int(source, "max_exposure_us", data["max_exposure_us"], 1, 10**12)
     min_us = _int(source, "min_exposure_us", data["min_exposure_us"], 1, max_us)
+    by_bits = (_min_exposure_table(source, data["min_exposure_us_by_bits"], min_us, max_us)
+               if "min_exposure_us_by_bits" in data else None)
     homography = None
     mm_per_px = None
     if "homography" in data:
@@ -188,9 +227,30 @@ def parse_device(data: Mapping[str, Any], source: str = "<device>", sha256: str 
         pitch_um=_float(source, "pitch_um", data["pitch_um"], 0.0, 1000.0, "um"),
         bit_depths=tuple(sorted(set(int(b) for b in depths))),
         packing=_choice(source, "packing", data["packing"], Packing),
-        max_exposure_us=max_us, min_exposure_us=min_us,
+        max_exposure_us=max_us, min_exposure_us=min_us, min_exposure_us_by_bits=by_bits,
         frame_rate_hz=_float(source, "frame_rate_hz", data["frame_rate_hz"], 0.0, 1e6, "Hz"),
         mm_per_px=mm_per_px, homography=homography, source=source, sha256=sha256)
+
+
+def _min_exposure_table(source: str, value: Any, min_us: int, max_us: int) -> tuple[int, ...]:
+    """``min_exposure_us_by_bits`` checked: 8 whole us, non-decreasing, from ``min_us`` to ``max_us``."""
+    key = "min_exposure_us_by_bits"
+    if not isinstance(value, list) or len(value) != TABLE_BITS or any(
+            isinstance(t, bool) or not isinstance(t, int) for t in value):
+        raise DeviceError(f"{source}: {key}={value!r} must be a list of {TABLE_BITS} integers "
+                          "(us for 1-bit .. 8-bit patterns)")
+    for bits, t in enumerate(value, start=1):
+        if not min_us <= t <= max_us:
+            raise DeviceError(f"{source}: {key} entry for {bits} bit(s) is {t} us; must be in "
+                              f"[{min_us}, {max_us}] (min_exposure_us, max_exposure_us)")
+    if value[0] != min_us:
+        raise DeviceError(f"{source}: {key} starts at {value[0]} us but min_exposure_us={min_us}; "
+                          "the 1-bit entry must equal min_exposure_us")
+    for bits in range(1, TABLE_BITS):
+        if value[bits] < value[bits - 1]:
+            raise DeviceError(f"{source}: {key} must not decrease with bit depth: "
+                              f"{bits + 1} bits {value[bits]} us < {bits} bit(s) {value[bits - 1]} us")
+    return tuple(int(t) for t in value)
 
 
 def _is_matrix(value: Any) -> bool:

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from maskgen.errors import TemplateError
-from maskgen.projector.devices import DeviceError, Packing, parse_device, read_device
+from maskgen.projector.devices import DeviceError, ExposureError, Packing, parse_device, read_device
 from maskgen.projector.pixels import PixelLayout
 from tests.projector.conftest import small_device
 
@@ -35,6 +35,52 @@ def test_profile_figures(name, size, layout, packing):
     assert (dev.width_px, dev.height_px) == size
     assert dev.pixel_layout is layout and dev.packing is packing
     assert dev.min_exposure_us < dev.max_exposure_us
+
+
+def test_vendor_profiles_cite_or_mark_every_figure():
+    """Each figure of a DMD profile names its source [..] or says why it is unconfirmed."""
+    for name in ("lcr4500", "lcr6500", "vialux-xga"):
+        for line in (ROOT / "templates" / "devices" / f"{name}.toml").read_text().splitlines():
+            key = line.split("=")[0].strip()
+            if line.lstrip().startswith("#") or "=" not in line or key in ("name", "mm_per_px"):
+                continue
+            comment = line.split("#", 1)[1]
+            assert "[" in comment or "(check:" in comment, f"{name}.toml: {key} has no source"
+
+
+@pytest.mark.parametrize("name,per_bits", [
+    ("lcr4500", (235, 700, 1570, 1700, 2000, 2500, 4500, 8333)),
+    ("lcr6500", (105, 320, 420, 840, 1230, 1506, 2016, 4065)),
+    ("vialux-xga", (44,) * 8),  # no table: every depth falls back to min_exposure_us
+])
+def test_minimum_exposure_per_bit_depth(name, per_bits):
+    dev = read_device(ROOT / "templates" / "devices" / f"{name}.toml")
+    assert tuple(dev.min_exposure_for_bits(b) for b in range(1, 9)) == per_bits
+    assert dev.min_exposure_for_bits(1) == dev.min_exposure_us
+    assert dev.describe()["min_exposure_us_by_bits"] == (None if name == "vialux-xga" else list(per_bits))
+
+
+def test_minimum_exposure_of_a_depth_the_device_does_not_take():
+    dev = read_device(ROOT / "templates" / "devices" / "generic-1080p.toml")
+    assert dev.min_exposure_for_bits(8) == 16667
+    with pytest.raises(ExposureError, match="bits=1 is not a bit depth"):
+        dev.min_exposure_for_bits(1)
+
+
+@pytest.mark.parametrize("table,needle", [
+    ([10, 20, 30], "must be a list of 8 integers"),
+    ([10, 20, 30, 40, 50, 60, 70, 80.5], "must be a list of 8 integers"),
+    ("10", "must be a list of 8 integers"),
+    ([10, 20, 30, 40, 50, 60, 70, True], "must be a list of 8 integers"),
+    ([10, 20, 30, 40, 50, 60, 70, 2000], "entry for 8 bit(s) is 2000 us; must be in [10, 1000]"),
+    ([5, 20, 30, 40, 50, 60, 70, 80], "entry for 1 bit(s) is 5 us"),
+    ([12, 20, 30, 40, 50, 60, 70, 80], "the 1-bit entry must equal min_exposure_us"),
+    ([10, 20, 30, 25, 50, 60, 70, 80], "4 bits 25 us < 3 bit(s) 30 us"),
+])
+def test_bad_minimum_exposure_tables_are_refused(table, needle):
+    with pytest.raises(DeviceError) as info:
+        parse_device(_data(min_exposure_us_by_bits=table), "dev.toml")
+    assert needle in str(info.value) and "min_exposure_us_by_bits" in str(info.value)
 
 
 def test_lcr4500_is_diamond_7_6_um():

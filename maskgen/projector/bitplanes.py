@@ -229,8 +229,10 @@ def plan_exposure(total_us: int, mode: Mode | str, bits: int, device: Device, *,
                             total_us, n * weight * lsb)
     n = max(1, math.ceil(total_us / cap))
     pattern = math.ceil(total_us / n)
-    if pattern < device.min_exposure_us:
+    depth = 1 if mode is Mode.DITHER else bits
+    floor = device.min_exposure_for_bits(depth)  # a b-bit pattern's own minimum (DLPC350/900 tables)
+    if pattern < floor:
         raise ExposureError(f"an exposure of {total_us} us is below {device.name}'s minimum of "
-                            f"{device.min_exposure_us} us per pattern")
+                            f"{floor} us per {depth}-bit pattern")
     return ExposurePlan(mode, 1 if mode is Mode.DITHER else bits, (int(pattern),), n, total_us,
                         n * int(pattern))

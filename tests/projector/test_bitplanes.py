@@ -116,3 +116,19 @@ def test_exposure_beyond_the_step_limit_refused_before_planning():
     with pytest.raises(ExposureError, match="bits=0"):
         plan_exposure(1_000_000, Mode.BITPLANES, 0, dev)
     assert plan_exposure(MAX_EXPOSURE_US, Mode.GREY, 8, dev).repetitions == 500_000
+
+
+def test_grey_patterns_respect_the_minimum_of_their_bit_depth():
+    """A DLPC350 8-bit pattern needs 8333 us (the profile's table), not the 1-bit 235 us."""
+    from pathlib import Path
+
+    from maskgen.projector.devices import read_device
+
+    dev = read_device(Path(__file__).resolve().parents[2] / "templates" / "devices" / "lcr4500.toml")
+    assert dev.min_exposure_for_bits(8) > dev.min_exposure_us
+    with pytest.raises(ExposureError, match=f"minimum of {dev.min_exposure_for_bits(8)} us per 8-bit"):
+        plan_exposure(dev.min_exposure_for_bits(8) - 1, Mode.GREY, 8, dev)
+    plan = plan_exposure(dev.min_exposure_for_bits(8), Mode.GREY, 8, dev)
+    assert plan.pattern_exposures_us == (dev.min_exposure_for_bits(8),)
+    # dithered 1-bit patterns and bit-planes keep the 1-bit minimum
+    assert plan_exposure(dev.min_exposure_us, Mode.DITHER, 1, dev).pattern_exposures_us[0] == dev.min_exposure_us

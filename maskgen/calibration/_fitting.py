@@ -154,6 +154,9 @@ def residual_noise(residuals: np.ndarray, n_params: int) -> float:
 
 #: Fewer within-bin degrees of freedom than this and the replicates alone do not set the noise.
 MIN_REPLICATE_DOF = 5
+#: Points :func:`solve_increasing` iterates on at a time (elementwise: any size gives the
+#: same result; this one keeps its arrays in cache).
+SOLVE_CHUNK = 1 << 15
 
 
 def estimate_noise(std: np.ndarray, count: np.ndarray, residuals: np.ndarray | None,
@@ -256,13 +259,27 @@ def solve_increasing(f: Callable[[np.ndarray], np.ndarray],
     steps) and quadratic where ``f' > 0``.  Iteration stops where ``|f(x) - target|``
     is within 4 ulp of ``target`` or ``x`` stops moving.  Where ``f`` is flat at
     ``target`` the first such point found is returned.
+
+    ``f`` and ``df`` act elementwise, so the points are solved in chunks of
+    :data:`SOLVE_CHUNK` (the same iterates, with a few cache-sized arrays instead of a
+    dozen as large as ``target``).
     """
     target = np.asarray(target, float)
     shape = target.shape
     t = target.ravel()
-    lo = np.broadcast_to(np.asarray(lo, float), shape).ravel().copy()
-    hi = np.broadcast_to(np.asarray(hi, float), shape).ravel().copy()
-    x = np.clip(np.broadcast_to(np.asarray(x0, float), shape).ravel(), lo, hi)
+    lo = np.broadcast_to(np.asarray(lo, float), shape).ravel()
+    hi = np.broadcast_to(np.asarray(hi, float), shape).ravel()
+    x0 = np.broadcast_to(np.asarray(x0, float), shape).ravel()
+    x = np.empty(t.size)
+    for s in range(0, t.size, SOLVE_CHUNK):
+        e = s + SOLVE_CHUNK
+        x[s:e] = _solve_chunk(f, df, t[s:e], lo[s:e].copy(), hi[s:e].copy(), x0[s:e], maxiter)
+    return x.reshape(shape)
+
+
+def _solve_chunk(f, df, t, lo, hi, x0, maxiter):
+    """:func:`solve_increasing` on flat arrays (``lo``, ``hi`` are overwritten)."""
+    x = np.clip(x0, lo, hi)
     eps, tiny = np.finfo(float).eps, np.finfo(float).tiny
     x_tol = 2 * eps * (np.maximum(np.abs(lo), np.abs(hi)) + tiny)
     # Where f is flat, one ulp of f spans many ulps of x: stop on the residual too.
@@ -283,7 +300,7 @@ def solve_increasing(f: Callable[[np.ndarray], np.ndarray],
         still = ~done & (np.abs(x_new - xa) > x_tol[active])
         x[active], lo[active], hi[active] = x_new, la, ha
         active = active[still]
-    return x.reshape(shape)
+    return x
 
 
 def pchip(x: np.ndarray, y: np.ndarray) -> PchipInterpolator:

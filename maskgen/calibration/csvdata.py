@@ -33,6 +33,8 @@ from maskgen.errors import CalibrationError
 
 #: Upper bound on a plausible lambda_par; larger values are almost always per cent.
 LAMBDA_PAR_MAX = 2.0
+#: Largest projector reading accepted, mW/cm^2 (100 W/cm^2): a larger one is a unit slip.
+MAX_INTENSITY_MW_CM2 = 1e5
 
 _NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
 _NON_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
@@ -292,6 +294,8 @@ def parse_projector_csv(text: str, source: str = "<text>") -> ProjectorData:
     _check_rows(grey, lines, grey < 0, source, "grey", "must be >= 0")
     intensity, _ = _column(header, data, "intensity_mw_cm2", source)
     _check_rows(intensity, lines, intensity < 0, source, "intensity_mw_cm2", "must be >= 0")
+    _check_rows(intensity, lines, intensity > MAX_INTENSITY_MW_CM2, source, "intensity_mw_cm2",
+                f"must be <= {MAX_INTENSITY_MW_CM2:g} (100 W/cm2, beyond any exposure source)")
     return ProjectorData(grey, intensity, source)
 
 

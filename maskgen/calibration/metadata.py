@@ -34,14 +34,18 @@ class CalibrationMetadata:
     sample: str | None = None
 
     def __post_init__(self) -> None:
-        for name, lo in (("wavelength_nm", 0.0), ("temperature_c", -273.15), ("exposure_s", 0.0)):
+        # upper ends: far infrared, well above any LCE's isotropic point, the longest step
+        # maskgen schedules (maskgen.projector.sequence.MAX_STEP_S)
+        for name, lo, hi in (("wavelength_nm", 0.0, 1e5), ("temperature_c", -273.15, 1000.0),
+                             ("exposure_s", 0.0, 1e6)):
             value = getattr(self, name)
             if value is None:
                 continue
             strict = name == "wavelength_nm"
             if (isinstance(value, bool) or not isinstance(value, numbers.Real)
-                    or not math.isfinite(value) or value < lo or (strict and value == lo)):
-                rule = "> 0" if strict else f">= {lo:g}"
+                    or not math.isfinite(value) or value < lo or (strict and value == lo)
+                    or value > hi):
+                rule = f"{'>' if strict else '>='} {lo:g} and <= {hi:g}"
                 raise CalibrationError(f"{name}={value!r} must be a finite number {rule}")
             object.__setattr__(self, name, float(value))
         if self.date is not None:

@@ -252,7 +252,8 @@ def fit_projector(data: ProjectorData, *, model: ProjectorModel | str = Projecto
     ------
     CalibrationError
         Fewer than 5 distinct grey levels (4 gamma parameters + 1), greys beyond full
-        scale, all-dark readings, or intensities that fall with grey beyond noise.
+        scale, all-dark readings, intensities that fall with grey beyond noise, a response
+        that does not rise at all, or a full-on intensity below 1e-6 mW/cm^2.
     """
     model = _model(model)
     mode = check_measured_in(measured_in)
@@ -281,6 +282,14 @@ def fit_projector(data: ProjectorData, *, model: ProjectorModel | str = Projecto
     fit.check_monotone(x, mean, sem, increasing=True, n_sigma=monotone_sigma,
                        quantity=f"{data.source}: intensity_mw_cm2", x_label="grey")
     knots = fit.isotonic(mean, fit.isotonic_weights(sem, mean), increasing=True)
+    if not knots[-1] - knots[0] > 1e-9 * knots[-1]:
+        raise CalibrationError(
+            f"{data.source}: intensity_mw_cm2 does not rise with grey (monotone fit "
+            f"{knots[0]:.6g} mW/cm2 at grey {x[0]:g}, {knots[-1]:.6g} at {x[-1]:g}); a response "
+            "must increase from its black level to full on")
+    if knots[-1] < 1e-6:
+        raise CalibrationError(f"{data.source}: the full-on intensity {knots[-1]:.6g} mW/cm2 is below "
+                               "1e-06 mW/cm2 (1 nW/cm2): readings in W/cm2 or a dark meter?")
     at_points = fit.pchip(x, knots)(np.clip(grey, x[0], x[-1]))
     table = ProjectorTable(x, knots, fit.FitQuality.from_fit(intensity, at_points, x.size))
     bins = fit.Bins(x, mean, std, sem, count, noise, source)

@@ -12,7 +12,10 @@ from maskgen.fileio import atomic_write, check_writable
 def _plot_path(plot: str | None, out: Path, suffix: str) -> Path | None:
     if plot is None:
         return None
-    return out.with_name(f"{out.stem}-{suffix}.png") if plot == "auto" else Path(plot)
+    path = out.with_name(f"{out.stem}-{suffix}.png") if plot == "auto" else Path(plot)
+    if path.suffix.lower() != ".png" or path.is_dir():
+        raise click.UsageError(f"--plot {plot}: must name a .png file")
+    return path
 
 
 @click.group(help="""Fit calibration curves from lab data into one calibration JSON.

@@ -10,12 +10,18 @@ import click
 import numpy as np
 
 from maskgen.cli.disk import DISK_KEYS
+from maskgen.cli.options import FiniteRange
+from maskgen.cli.rerun import PreviousFrames, previous_frames, remove_frames
 from maskgen.errors import FileFormatError, TemplateError
 from maskgen.fileio import atomic_write, check_writable
 
 STEP_OPTIONS = {"exposure_s": "--exposure", "dose_mj_cm2": "--dose", "intensity_mw_cm2": "--intensity",
                 "offset": "--offset", "rotation_deg": "--rotation", "reset_s": "--reset",
                 "wait_s": "--wait", "max_pattern_us": "--max-pattern-exposure", "overrides": "--set"}
+#: The library's ranges (maskgen.projector.sequence MAX_STEP_S, MAX_OFFSET_MM, MAX_ROTATION_DEG;
+#: flatfield MAX_SMOOTH_PX), repeated so that importing the CLI does not load the projector
+#: stack; a test keeps them equal.
+MAX_STEP_S, MAX_OFFSET_MM, MAX_ROTATION_DEG, MAX_SMOOTH_PX = 1e6, 1e4, 360.0, 100.0
 
 
 def _sha(path: Path) -> str:
@@ -135,14 +141,16 @@ def build_setup(spec, device_text, geometry, calibration_text, flat, flat_smooth
     camera = photo = None
     if geometry:
         gpath = Path(geometry)
-        if not gpath.exists():
-            raise FileFormatError(f"geometry {geometry}: no such file")
+        if not gpath.is_file():
+            raise FileFormatError(f"geometry {geometry}: {'not a file' if gpath.exists() else 'no such file'}")
         reg = loads_geometry(gpath.read_bytes(), str(gpath))
-        d = reg.device
+        d = reg.device if isinstance(reg.device, dict) else {}
         if (d.get("width_px"), d.get("height_px"), d.get("pixel_layout")) != \
                 (device.width_px, device.height_px, device.pixel_layout.value):
             raise FileFormatError(f"geometry {geometry} was fitted for {d.get('name')!r}, not {device.name}")
         homography, camera = reg.homography, reg.camera
+        if reg.photo is not None and not isinstance(reg.photo, str):
+            raise FileFormatError(f"geometry {geometry}: camera photo={reg.photo!r} must be a file name")
         photo = (gpath.parent / reg.photo) if reg.photo else None
         prov["geometry"] = {"source": str(gpath), "sha256": _sha(gpath), "reprojection": reg.fit}
     else:
@@ -198,7 +206,11 @@ def _single_spec(source: str, opts: dict):
         try:
             step["offset_mm"] = [float(v) for v in opts["offset"].split(",")]
         except ValueError:
-            raise click.UsageError(f"--offset {opts['offset']!r} must be x,y in mm") from None
+            step["offset_mm"] = None
+        if step["offset_mm"] is None or len(step["offset_mm"]) != 2 or \
+                not all(abs(v) <= MAX_OFFSET_MM for v in step["offset_mm"]):  # also refuses nan
+            raise click.UsageError(f"--offset {opts['offset']!r} must be x,y in mm, each in "
+                                   f"[{-MAX_OFFSET_MM:g}, {MAX_OFFSET_MM:g}]")
     for key in ("exposure_s", "dose_mj_cm2", "intensity_mw_cm2", "rotation_deg", "reset_s", "wait_s"):
         if opts[key] is not None:
             step[key] = opts[key]
@@ -229,7 +241,8 @@ Frames are warped through --geometry (or the profile's scale) in linear intensit
 flat-field corrected (--flat), passed through the projector response (--calibration),
 quantised and packed for the device. Nothing is written if any step is refused;
 frames are written one by one with the manifest rewritten after each, so an
-interrupted run leaves valid frames and a consistent manifest.
+interrupted run leaves valid frames and a consistent manifest. A rerun with --force
+removes the frames the previous manifest listed (and nothing else) before writing.
 
 \b
 Examples:
@@ -243,7 +256,7 @@ Examples:
               help="Calibration JSON from 'maskgen calibrate' (projector response, material), or 'demo'.")
 @click.option("--flat", default=None, help="Photo of a full-on frame (camera, same pose as --geometry), "
               "or an image in projector pixels.")
-@click.option("--flat-smooth", type=float, default=2.0, show_default=True,
+@click.option("--flat-smooth", type=FiniteRange(0.0, MAX_SMOOTH_PX), default=2.0, show_default=True,
               help="Gaussian smoothing of the flat field, projector px.")
 @click.option("--mode", type=click.Choice(["bitplanes", "grey", "dither"]), default=None,
               help="Bit-planes (binary-weighted exposures), grey patterns, or dithered 1-bit. "
@@ -254,15 +267,20 @@ Examples:
 @click.option("--supersample", type=int, default=None,
               help="Points per mirror side averaged for grey-scale designs. [default: 3]")
 @click.option("--led", default=None, help="Exposure light source, recorded in the manifest. [default: uv]")
-@click.option("--exposure", "exposure_s", type=float, default=None, help="Exposure time, s (one design).")
-@click.option("--dose", "dose_mj_cm2", type=float, default=None, help="Dose, mJ/cm2 (one on/off design).")
-@click.option("--intensity", "intensity_mw_cm2", type=float, default=None,
+@click.option("--exposure", "exposure_s", type=FiniteRange(0.0, MAX_STEP_S, min_open=True), default=None,
+              help="Exposure time, s (one design).")
+@click.option("--dose", "dose_mj_cm2", type=FiniteRange(0.0, None, min_open=True), default=None,
+              help="Dose, mJ/cm2 (one on/off design).")
+@click.option("--intensity", "intensity_mw_cm2", type=FiniteRange(0.0, None, min_open=True), default=None,
               help="Lit intensity of an on/off design, mW/cm2. [default: usable maximum]")
 @click.option("--offset", default=None, help="Design origin on the sheet 'x,y', mm.")
-@click.option("--rotation", "rotation_deg", type=float, default=None, help="Rotation, deg.")
-@click.option("--reset", "reset_s", type=float, default=None, help="Visible-light reset after it, s.")
-@click.option("--wait", "wait_s", type=float, default=None, help="Dark wait after it, s.")
-@click.option("--max-pattern-exposure", "max_pattern_us", type=int, default=None,
+@click.option("--rotation", "rotation_deg", type=FiniteRange(-MAX_ROTATION_DEG, MAX_ROTATION_DEG),
+              default=None, help="Rotation, deg.")
+@click.option("--reset", "reset_s", type=FiniteRange(0.0, MAX_STEP_S), default=None,
+              help="Visible-light reset after it, s.")
+@click.option("--wait", "wait_s", type=FiniteRange(0.0, MAX_STEP_S), default=None,
+              help="Dark wait after it, s.")
+@click.option("--max-pattern-exposure", "max_pattern_us", type=click.IntRange(min=1), default=None,
               help="Own cap per pattern, us (at most the device's).")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Template override (one design).")
 @click.option("--out", default="output/frames", show_default=True, type=click.Path(file_okay=False),
@@ -279,6 +297,8 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
     from maskgen.projector.manifest import Manifest, pack_images, schedule
     from maskgen.projector.sequence import prepare_step, read_sequence
 
+    if led is not None and not led.strip():
+        raise click.UsageError(f"--led {led!r} must be a non-empty light-source name")
     src = Path(source)
     if _is_sequence(src):
         given = [flag for key, flag in STEP_OPTIONS.items() if step_opts.get(key) not in (None, ())]
@@ -296,6 +316,7 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
         check_writable(preview_path, force)
     if not force and out.is_dir() and any(out.glob("frame_*.png")):
         raise click.UsageError(f"{out} already holds frame_*.png files; pass --force or use a new --out")
+    previous = previous_frames(out) if force else PreviousFrames()  # read before anything is written
     loaded = [load_design(s.design, dict(s.set)) for s in spec.steps]
     design_cal = next((c for _, c in loaded if c is not None), None)
     setup, prov, camera, geometry_photo, default_exposure = build_setup(
@@ -337,6 +358,11 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
         click.echo(f"wrote {preview_path} (registration preview)")
     out.mkdir(parents=True, exist_ok=True)
     atomic_write(manifest_path, manifest.dumps(), force=True)
+    for note in previous.notes:  # the old manifest is replaced: now its frames can go (maskgen.cli.rerun)
+        click.echo(f"warning: {note}")
+    removed = remove_frames(out, previous.removable)
+    if removed:
+        click.echo(f"removed {len(removed)} frame(s) of the previous run ({', '.join(removed)})")
     for record, placed in pack_images(blocks, setup, version=__version__):
         if record is not None:
             atomic_write(out / record.file, record.data, force=force)

@@ -1,9 +1,23 @@
 """Options shared by several commands, as reusable decorators (rasterio-style)."""
 from __future__ import annotations
 
+import math
+
 import click
 
 from maskgen.render.options import PngMode, Tone
+
+
+class FiniteRange(click.FloatRange):
+    """A float in a range that is also finite: click's FloatRange lets ``nan`` through."""
+
+    name = "float"
+
+    def convert(self, value, param, ctx):
+        rv = super().convert(value, param, ctx)
+        if not math.isfinite(rv):
+            self.fail(f"{rv!r} is not a finite number in the range {self._describe_range()}", param, ctx)
+        return rv
 
 
 def _stack(*decorators):

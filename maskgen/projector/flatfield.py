@@ -32,6 +32,9 @@ from maskgen.projector.pixels import ProjectorGrid
 #: A usable mirror darker than this fraction of the brightest is refused: the sheet
 #: probably extends beyond the lit field.
 MIN_FIELD_FRACTION = 0.05
+#: Widest smoothing, projector px (Gaussian sigma): wider flattens the vignetting the
+#: flat field exists to correct, and the blur's cost grows with the kernel (6 sigma).
+MAX_SMOOTH_PX = 100.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,8 +105,9 @@ def flat_from_photo(photo: np.ndarray, grid: ProjectorGrid, homography: Homograp
 
 
 def _normalised(raw: np.ndarray, grid: ProjectorGrid, smooth_px: float, source: str) -> FlatField:
-    if not (math.isfinite(smooth_px) and smooth_px >= 0):
-        raise RenderError(f"flat smoothing={smooth_px!r} must be a number >= 0 px")
+    if isinstance(smooth_px, bool) or not isinstance(smooth_px, (int, float, np.integer, np.floating)) \
+            or not (math.isfinite(smooth_px) and 0 <= smooth_px <= MAX_SMOOTH_PX):
+        raise RenderError(f"flat smoothing={smooth_px!r} must be a number in [0, {MAX_SMOOTH_PX:g}] px")
     raw = np.clip(np.nan_to_num(raw, nan=0.0), 0.0, None)
     smooth = grid.blur(raw, smooth_px)
     top = float(smooth.max())

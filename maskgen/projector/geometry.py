@@ -26,6 +26,9 @@ from maskgen.errors import GeometryError
 #: Points whose spread across their main line is below this fraction of their extent
 #: are collinear: the homography across the line is then undetermined.
 COLLINEAR_RATIO = 1e-3
+#: A homography whose condition number exceeds this maps mm to px at no real rig's scale
+#: (and its inverse loses every digit): refused.
+MAX_CONDITION = 1e12
 
 
 def apply_homography(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -54,8 +57,14 @@ class Homography:
         m = np.array(self.matrix, dtype=float)
         if m.shape != (3, 3) or not np.all(np.isfinite(m)):
             raise GeometryError("a homography must be a finite 3 x 3 matrix")
-        if abs(m[2, 2]) < 1e-300 or abs(np.linalg.det(m / m[2, 2])) < 1e-15:
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            det = abs(np.linalg.det(m / m[2, 2])) if abs(m[2, 2]) >= 1e-300 else 0.0
+            cond = np.linalg.cond(m / m[2, 2]) if math.isfinite(det) and det >= 1e-15 else math.inf
+        if det < 1e-15:
             raise GeometryError("the homography is singular (the points are degenerate)")
+        if not cond <= MAX_CONDITION:
+            raise GeometryError(f"the homography is ill-conditioned (condition number {cond:.3g} > "
+                                f"{MAX_CONDITION:g}): its scale or offset is far outside any rig")
         m = m / m[2, 2]
         m.setflags(write=False)
         inv = np.linalg.inv(m)

@@ -36,8 +36,10 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any, Mapping
 
+import numpy as np
+
 from maskgen.errors import DesignError, TemplateError
-from maskgen.projector.bitplanes import ExposurePlan, Mode, plan_exposure
+from maskgen.projector.bitplanes import MAX_EXPOSURE_US, ExposurePlan, Mode, plan_exposure
 from maskgen.projector.designs import ExposureDesign
 from maskgen.projector.devices import Device, ExposureError, Packing
 from maskgen.projector.dose import FrameMode, LevelModel, level_model
@@ -55,6 +57,11 @@ HEADER_KEYS = ("device", "geometry", "calibration", "flat", "mode", "bits", "dit
 STEP_KEYS = ("name", "design", "set", "offset_mm", "rotation_deg", "exposure_s", "dose_mj_cm2",
              "intensity_mw_cm2", "reset_s", "reset_led", "wait_s", "max_pattern_exposure_us")
 PATH_KEYS = ("geometry", "calibration", "flat")
+#: Longest exposure, reset or wait of one step, s (:data:`~maskgen.projector.bitplanes.MAX_EXPOSURE_US`).
+MAX_STEP_S = MAX_EXPOSURE_US / 1e6
+#: Largest design offset on the sheet, mm (the largest pattern size); rotations are within a turn.
+MAX_OFFSET_MM = 10_000.0
+MAX_ROTATION_DEG = 360.0
 
 
 @dataclass(frozen=True)
@@ -93,12 +100,14 @@ class SequenceSpec:
     led: str | None = None
 
 
-def _number(where: str, key: str, value: Any, lo: float, lo_open: bool, unit: str) -> float:
+def _number(where: str, key: str, value: Any, lo: float, lo_open: bool, unit: str,
+            hi: float = math.inf) -> float:
     ok = not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value) \
-        and (value > lo if lo_open else value >= lo)
+        and (value > lo if lo_open else value >= lo) and value <= hi
     if not ok:
-        raise TemplateError(f"{where}: {key}={value!r} must be a number {'>' if lo_open else '>='} "
-                            f"{lo:g}{unit}")
+        allowed = (f"in {'(' if lo_open else '['}{lo:g}, {hi:g}]" if math.isfinite(hi)
+                   else f"{'>' if lo_open else '>='} {lo:g}")
+        raise TemplateError(f"{where}: {key}={value!r} must be a number {allowed}{unit}")
     return float(value)
 
 
@@ -129,15 +138,18 @@ def parse_step(data: Mapping[str, Any], index: int, where: str) -> StepSpec:
         off = data["offset_mm"]
         if not (isinstance(off, list) and len(off) == 2):
             raise TemplateError(f"{where}: offset_mm={off!r} must be [x, y] in mm")
-        kw["offset_mm"] = tuple(_number(where, "offset_mm", v, -math.inf, True, " mm") for v in off)
+        kw["offset_mm"] = tuple(_number(where, "offset_mm", v, -MAX_OFFSET_MM, False, " mm",
+                                        MAX_OFFSET_MM) for v in off)
     if "rotation_deg" in data:
-        kw["rotation_deg"] = _number(where, "rotation_deg", data["rotation_deg"], -math.inf, True, " deg")
-    for key, unit in (("exposure_s", " s"), ("dose_mj_cm2", " mJ/cm2"), ("intensity_mw_cm2", " mW/cm2")):
+        kw["rotation_deg"] = _number(where, "rotation_deg", data["rotation_deg"], -MAX_ROTATION_DEG,
+                                     False, " deg", MAX_ROTATION_DEG)
+    for key, unit, hi in (("exposure_s", " s", MAX_STEP_S), ("dose_mj_cm2", " mJ/cm2", math.inf),
+                          ("intensity_mw_cm2", " mW/cm2", math.inf)):
         if key in data:
-            kw[key] = _number(where, key, data[key], 0.0, True, unit)
+            kw[key] = _number(where, key, data[key], 0.0, True, unit, hi)
     for key in ("reset_s", "wait_s"):
         if key in data:
-            kw[key] = _number(where, key, data[key], 0.0, False, " s")
+            kw[key] = _number(where, key, data[key], 0.0, False, " s", MAX_STEP_S)
     if "reset_led" in data:
         kw["reset_led"] = _text(where, "reset_led", data["reset_led"])
     if "max_pattern_exposure_us" in data:
@@ -334,10 +346,21 @@ def prepare_step(setup: Setup, spec: StepSpec, design: ExposureDesign, *,
         exposure_s = default_exposure_s
     else:
         raise DesignError(f"{where}: give exposure_s (s) or dose_mj_cm2 (mJ/cm2)")
+    if not (math.isfinite(exposure_s) and 0 < exposure_s <= MAX_STEP_S):
+        source = (f"dose_mj_cm2={spec.dose_mj_cm2:g} at {lit:.6g} mW/cm2 needs"
+                  if spec.dose_mj_cm2 is not None else "the exposure is")
+        raise DesignError(f"{where}: {source} {exposure_s:.6g} s; an exposure must be in "
+                          f"(0, {MAX_STEP_S:g}] s")
     plan = plan_exposure(max(1, round(exposure_s * 1e6)), setup.mode, setup.options.bits,
                          setup.device, max_pattern_us=spec.max_pattern_exposure_us)
     frame = finish(warped, grid, setup.homography, setup.response, setup.flat, setup.options,
                    dose_scale=plan.dose_scale, levels=setup.levels)
+    if not design.grey and frame.coverage.any() and not frame.levels.any():
+        lowest = float(setup.levels.intensity(np.array([1.0 / setup.options.full_level]))[0])
+        unit = "mW/cm2" if setup.units == "mW/cm2" else "x full on"
+        raise DesignError(f"{where}: a lit intensity of {frame.lit_mw_cm2:.6g} {unit} lights no "
+                          f"mirror: the lowest level at {setup.options.bits} bits gives "
+                          f"{lowest:.6g} {unit}; raise intensity_mw_cm2")
     reset = None
     if spec.reset_s > 0:
         reset = plan_exposure(max(1, round(spec.reset_s * 1e6)), Mode.DITHER, 1, setup.device,

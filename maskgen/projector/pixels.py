@@ -35,9 +35,8 @@ resampling the diamond layout needs (a square stays square).
 """
 from __future__ import annotations
 
-import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
 from typing import Iterator, Sequence
 
@@ -76,6 +75,7 @@ class ProjectorGrid:
     width_px: int
     height_px: int
     layout: PixelLayout = PixelLayout.ORTHOGONAL
+    _index: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         try:
@@ -91,25 +91,13 @@ class ProjectorGrid:
             raise RenderError(f"a {self.width_px} x {self.height_px} px grid has "
                               f"{self.width_px * self.height_px} mirrors; at most {MAX_MIRRORS} "
                               "(7680 x 4320) are supported")
-
-    @functools.cached_property
-    def _index(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(lj, li)``: the lattice cell of every native mirror, ``(H, W) int32`` each.
-
-        Built on first use (it is as large as two frames); the per-row work uses
-        :meth:`lattice_cells` instead.
-        """
-        rows = np.arange(self.height_px, dtype=np.int32)[:, None]
-        cols = np.arange(self.width_px, dtype=np.int32)[None, :]
-        return tuple(np.ascontiguousarray(np.broadcast_to(a, self.shape))
-                     for a in self.lattice_cells(rows, cols))
-
-    def lattice_cells(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(lj, li)``: lattice row and column of mirrors ``(rows, cols)`` (broadcast, int)."""
+        rows, cols = np.mgrid[0:self.height_px, 0:self.width_px].astype(np.int32)
         if self.diamond:
-            return cols - rows // 2 + self.j_off, cols + (rows + 1) // 2
-        lj, li = np.broadcast_arrays(rows, cols)
-        return lj, li
+            li = cols + (rows + 1) // 2
+            lj = cols - rows // 2 + self.j_off
+        else:
+            li, lj = cols, rows
+        object.__setattr__(self, "_index", (lj.astype(np.int32), li.astype(np.int32)))
 
     @property
     def diamond(self) -> bool:
@@ -180,42 +168,28 @@ class ProjectorGrid:
             return np.stack([cols + 0.5 + 0.5 * (rows % 2), 0.5 * rows + 0.5], axis=-1)
         return np.stack([cols + 0.5, rows + 0.5], axis=-1)
 
-    @property
-    def lattice_matrix(self) -> np.ndarray:
-        """``(3, 3)``: homogeneous lattice ``(u, v, 1)`` -> plane ``(X, Y, 1)`` (affine)."""
-        if not self.diamond:
-            return np.eye(3)
-        j = float(self.j_off)
-        return np.array([[0.5, 0.5, -0.5 * j], [0.5, -0.5, 0.5 * (j + 1.0)], [0.0, 0.0, 1.0]])
+    def subsamples(self, k: int, r0: int = 0, r1: int | None = None) -> np.ndarray:
+        """``k x k`` evenly spread points inside each mirror of rows ``r0:r1``.
 
-    def subsample_lattice(self, rows: np.ndarray, cols: np.ndarray,
-                          k: int) -> tuple[np.ndarray, np.ndarray]:
-        """``k x k`` evenly spread points inside each mirror ``(rows, cols)``, ``(M,)`` int.
-
-        Returns lattice ``u, v``, ``(M, k*k) float64`` each: the mirror's lattice cell
-        split into ``k x k`` equal squares, one point at each centre, so every point
-        carries the same share of the mirror's area.  Plane coordinates follow with
-        :attr:`lattice_matrix`.
+        Returns ``(rows, W, k*k, 2) float64`` plane coordinates (the lattice cell's
+        sub-grid mapped back, so each point carries the same share of the mirror's area).
         """
-        lj, li = self.lattice_cells(np.asarray(rows), np.asarray(cols))
+        r1 = self.height_px if r1 is None else r1
+        lj, li = self._index[0][r0:r1], self._index[1][r0:r1]
         offs = (np.arange(k) + 0.5) / k
         du, dv = np.meshgrid(offs, offs)
-        return li[:, None] + du.ravel(), lj[:, None] + dv.ravel()
+        uv = np.stack([li[..., None] + du.ravel(), lj[..., None] + dv.ravel()], axis=-1)
+        return self.lattice_to_plane(uv)
 
     # -- lattice images ---------------------------------------------------------------
     def to_lattice(self, values: np.ndarray, fill: float = 0.0) -> np.ndarray:
         """Scatter a native ``(H, W)`` array into the lattice (cells off the field = ``fill``)."""
-        dtype = np.result_type(values, np.float32)
-        if not self.diamond:  # the lattice is the native grid
-            return np.array(values, dtype=dtype)
-        out = np.full(self.lattice_shape, fill, dtype=dtype)
+        out = np.full(self.lattice_shape, fill, dtype=np.result_type(values, np.float32))
         out[self._index] = values
         return out
 
     def from_lattice(self, lattice: np.ndarray) -> np.ndarray:
         """Gather the native ``(H, W)`` array from a lattice image."""
-        if not self.diamond:
-            return lattice
         return lattice[self._index]
 
     def coverage(self, rings: Sequence[np.ndarray], weights: Sequence[float]) -> np.ndarray:

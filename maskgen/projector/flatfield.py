@@ -27,7 +27,7 @@ import numpy as np
 
 from maskgen.errors import RenderError
 from maskgen.projector.geometry import Homography, apply_homography
-from maskgen.projector.pixels import ProjectorGrid
+from maskgen.projector.pixels import GridWindow, ProjectorGrid
 
 #: A usable mirror darker than this fraction of the brightest is refused: the sheet
 #: probably extends beyond the lit field.
@@ -50,16 +50,32 @@ class FlatField:
     source : str
     smooth_px : float
         Gaussian sigma of the smoothing, column pitches.
+    reference_value, maximum : float or None
+        Set on a window's part of a field (:meth:`crop`): the whole field's ``f_ref``
+        and maximum, which the window may not contain.
+    origin_px : (int, int)
+        ``(row, col)`` of the part's first mirror in the full grid (for messages).
     """
 
     field: np.ndarray
     raw: np.ndarray
     source: str = "flat field"
     smooth_px: float = 2.0
+    reference_value: float | None = None
+    maximum: float | None = None
+    origin_px: tuple[int, int] = (0, 0)
 
     def reference(self, grid: ProjectorGrid) -> float:
         """``f_ref``: the field at the centre of the projector field."""
+        if self.reference_value is not None:
+            return self.reference_value
         return float(grid.sample(self.field, np.array(grid.field_centre)))
+
+    def crop(self, window: GridWindow) -> "FlatField":
+        """The part of this (full-grid) field under ``window``, keeping ``f_ref`` and the maximum."""
+        return FlatField(window.crop(self.field), window.crop(self.raw), self.source, self.smooth_px,
+                         self.reference(window.full), float(self.field.max()),
+                         (window.row0, window.col0))
 
 
 def flat_from_native(image: np.ndarray, grid: ProjectorGrid, *, smooth_px: float = 2.0,
@@ -123,7 +139,8 @@ class FlatCorrection:
     Attributes
     ----------
     attenuation : (H, W) float64
-        ``f_min / f`` (<= 1) where ``f > 0``, else 0.
+        ``f_min / f`` (<= 1) where ``f > 0``, else 0 (without a flat field, a read-only
+        broadcast of 1.0).
     field_min, field_max, field_reference : float
         ``f_min`` (over the usable area), ``f_max`` (over the field) and ``f_ref``.
     usable_fraction : float
@@ -163,9 +180,9 @@ def flat_correction(flat: FlatField | None, grid: ProjectorGrid, usable: np.ndar
         If some usable mirror is darker than ``min_fraction`` of the brightest.
     """
     usable = np.asarray(usable, dtype=bool)
-    if flat is None:
-        return FlatCorrection(np.ones(grid.shape), 1.0, 1.0, 1.0, 1.0, 0.0, int(usable.sum()),
-                              "none (uniform field assumed)")
+    if flat is None:  # a read-only view of one 1.0: no (H, W) array
+        return FlatCorrection(np.broadcast_to(np.float64(1.0), grid.shape), 1.0, 1.0, 1.0, 1.0, 0.0,
+                              int(usable.sum()), "none (uniform field assumed)")
     f = flat.field
     f_ref = flat.reference(grid)
     if not usable.any():
@@ -173,7 +190,7 @@ def flat_correction(flat: FlatField | None, grid: ProjectorGrid, usable: np.ndar
     else:
         f_min = float(f[usable].min())
         if f_min < min_fraction:
-            r, c = np.argwhere(usable & (f == f_min))[0]
+            r, c = np.argwhere(usable & (f == f_min))[0] + np.asarray(flat.origin_px)
             raise RenderError(f"{flat.source}: the design covers mirror (row {r}, col {c}) where the "
                               f"field is {f_min:.3g} of its maximum (< {min_fraction:g}); move the "
                               "design into the lit field or retake the flat-field photo")
@@ -184,5 +201,6 @@ def flat_correction(flat: FlatField | None, grid: ProjectorGrid, usable: np.ndar
         att = np.where(f > 0, np.minimum(f_min / f, 1.0), 0.0)
         ratio = np.where(usable & (f > 0), flat.raw / f - 1.0, 0.0)
     noise = float(np.sqrt(np.mean(ratio[usable] ** 2))) if usable.any() else 0.0
-    return FlatCorrection(att, f_min, float(f.max()), f_ref, f_min / f_ref, noise,
+    f_max = flat.maximum if flat.maximum is not None else float(f.max())
+    return FlatCorrection(att, f_min, f_max, f_ref, f_min / f_ref, noise,
                           int(usable.sum()), flat.source)

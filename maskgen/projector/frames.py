@@ -28,9 +28,12 @@ points at least 2 px from an edge (half a grey level through a gamma-2.2 respons
 """
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from enum import Enum
+from typing import Callable
 
 import numpy as np
 import shapely
@@ -41,13 +44,23 @@ from maskgen.projector.designs import ExposureDesign
 from maskgen.projector.dose import FrameMode, LevelModel, level_model
 from maskgen.projector.flatfield import FlatCorrection, FlatField, flat_correction
 from maskgen.projector.geometry import Homography
-from maskgen.projector.pixels import ProjectorGrid
+from maskgen.projector.pixels import GridWindow, ProjectorGrid
 from maskgen.render._polygons import polygon_rings
 
 #: Intensities this far (relative) above the usable maximum are rounding, not a request.
 INTENSITY_SLACK = 1e-6
 #: Points closer than this to an edge (projector px) are left out of the round trip.
 EDGE_MARGIN_PX = 2.0
+#: Dark mirrors kept around a design's window, plane px: beyond the round trip's
+#: low-pass (3 sigma of 2 px) and the dose check's edge margins.
+WINDOW_MARGIN_PX = 16.0
+#: Sample points a grey-scale design is evaluated at per chunk: bounds the memory of the
+#: supersampling (a few float64 temporaries of this many points) whatever the frame size.
+POINTS_PER_CHUNK = 1 << 18
+
+#: ``progress(stage, done, total)``: long stages report how far they are, ``done`` of
+#: ``total`` units (mirrors, or 0/1 and 1/1 around a stage); it may raise to abort.
+Progress = Callable[[str, int, int], None]
 
 
 class Quantiser(str, Enum):
@@ -162,17 +175,41 @@ def check_fits(design: ExposureDesign, grid: ProjectorGrid, homography: Homograp
 
 
 def _grey_means(design: ExposureDesign, grid: ProjectorGrid, homography: Homography,
-                where: np.ndarray, k: int) -> np.ndarray:
-    """Mean intensity over ``k x k`` points of each mirror in ``where`` (others 0)."""
+                where: np.ndarray, k: int, progress: Progress | None = None) -> np.ndarray:
+    """Mean intensity over ``k x k`` points of each mirror in ``where`` (others 0), ``(H, W)``.
+
+    The points are the mirror's lattice sub-cell centres
+    (:meth:`~maskgen.projector.pixels.ProjectorGrid.subsample_offsets`).  Lattice ->
+    plane is affine, so lattice -> sample mm is one projective map; its numerators and
+    denominator are a per-mirror part plus a per-point part, added by broadcasting (no
+    ``(H, W, k*k, 2)`` plane array).  Mirrors go in row bands of about
+    :data:`POINTS_PER_CHUNK` points.
+    """
     out = np.zeros(grid.shape)
-    for r0, r1 in grid.row_bands(max(1, (1 << 20) // (grid.width_px * k * k) + 1)):
-        sel = where[r0:r1]
-        if not sel.any():
+    m = homography.inverse_matrix @ grid.lattice_matrix  # lattice (u, v, 1) -> mm (homogeneous)
+    offsets = grid.subsample_offsets(k)
+    per_point = offsets @ m[:, :2].T  # (k*k, 3)
+    counts = np.cumsum(np.count_nonzero(where, axis=1))
+    total = int(counts[-1]) if counts.size else 0
+    per_band = max(1, POINTS_PER_CHUNK // (k * k))
+    cuts = np.searchsorted(counts, np.arange(per_band, total, per_band), side="right")
+    bounds = np.unique(np.concatenate([[0], cuts, [grid.height_px]]))
+    done = 0
+    for r0, r1 in zip(bounds[:-1], bounds[1:]):
+        rows, cols = np.nonzero(where[r0:r1])
+        if rows.size == 0:
             continue
-        pts = grid.subsamples(k, r0, r1)[sel]  # (M, k*k, 2) plane px
-        values = design.intensity_mw_cm2(homography.to_mm(pts))
-        block = out[r0:r1]
-        block[sel] = values.mean(axis=-1)
+        rows += r0
+        lj, li = grid.lattice_cells(rows, cols)
+        xy = np.empty((rows.size, k * k, 2))
+        w = (m[2, 0] * li + m[2, 1] * lj + m[2, 2])[:, None] + per_point[:, 2]  # (M, k*k)
+        for axis in (0, 1):
+            num = (m[axis, 0] * li + m[axis, 1] * lj + m[axis, 2])[:, None] + per_point[:, axis]
+            np.divide(num, w, out=xy[..., axis])
+        out[rows, cols] = design.intensity_mw_cm2(xy).mean(axis=-1)
+        done += rows.size
+        if progress is not None:
+            progress("grey means", done, total)
     return out
 
 
@@ -201,48 +238,150 @@ def quantise(fraction: np.ndarray, options: FrameOptions) -> np.ndarray:
 class Warped:
     """Stage 1 of a frame: the design in projector mirrors, before any intensity scaling.
 
-    ``coverage (H, W)``: area fraction of each mirror in the lit region (grey: the
-    sheet); ``mean_mw_cm2 (H, W)``: grey designs' intensity averaged over each mirror
-    (``None`` for on/off); ``log``: the warp stage's record.
+    The arrays cover ``window`` only (the mirrors around the design, in the window's
+    own grid, :class:`~maskgen.projector.pixels.GridWindow`): ``coverage (h, w)``:
+    area fraction of each mirror in the lit region (grey: the sheet);
+    ``mean_mw_cm2 (h, w)``: grey designs' intensity averaged over each mirror
+    (``None`` for on/off); ``log``: the warp stage's record; ``homography``: the
+    device's, sample mm -> full-grid plane px.
     """
 
     design: ExposureDesign
     coverage: np.ndarray
     mean_mw_cm2: np.ndarray | None
     log: dict
+    window: GridWindow
+    homography: Homography
 
     @property
     def footprint(self) -> np.ndarray:
         return self.coverage > 0
 
+    @functools.cached_property
+    def local_homography(self) -> Homography:
+        """Sample mm -> the window's plane px."""
+        return _window_homography(self.window, self.homography)
+
+    def local(self, grid: ProjectorGrid, flat: FlatField | None
+              ) -> tuple[ProjectorGrid, Homography, FlatField | None]:
+        """The window's grid, homography and flat field, from the device's (or the window's)."""
+        win = self.window
+        if grid.layout is not win.full.layout or grid.shape not in (win.shape, win.full.shape):
+            raise RenderError(f"a {grid.width_px} x {grid.height_px} px grid is neither the "
+                              f"device's nor this design's window")
+        if grid.shape == win.shape:
+            return grid, self.local_homography, flat
+        if flat is not None and flat.field.shape == win.full.shape:
+            flat = flat.crop(win)
+        return win.grid, self.local_homography, flat
+
+    def widened(self, window: GridWindow) -> "Warped":
+        """The same warp on a larger window of the same grid (dark where it was not)."""
+        if window.is_whole and self.window.is_whole:
+            return self
+        mean = None if self.mean_mw_cm2 is None else window.take(self.mean_mw_cm2, self.window)
+        return Warped(self.design, window.take(self.coverage, self.window), mean, self.log, window,
+                      self.homography)
+
+
+def _window_homography(window: GridWindow, homography: Homography) -> Homography:
+    if window.is_whole:
+        return homography
+    return Homography(window.plane_shift @ homography.matrix)
+
 
 def warp(design: ExposureDesign, grid: ProjectorGrid, homography: Homography,
-         supersample: int = 3) -> Warped:
-    """Stage 1: refuse a design outside the field, rasterise it exactly (see module doc)."""
+         supersample: int = 3, *, progress: Progress | None = None) -> Warped:
+    """Stage 1: refuse a design outside the field, rasterise it exactly (see module doc).
+
+    Only the window of mirrors around the sheet (plus :data:`WINDOW_MARGIN_PX`) is
+    computed: the rings' vertices are mapped to the full grid's plane and shifted to
+    the window's (an exact subtraction of whole or half pixels).
+    """
     fits = check_fits(design, grid, homography)
+    window = grid.window(fits["sheet_box_px"], WINDOW_MARGIN_PX)
+    offset = np.array(window.plane_offset)
     rings, weights = _plane_rings(design.sheet if design.grey else design.lit, homography)
-    coverage = grid.coverage(rings, weights)
+    local = window.grid
+    coverage = local.coverage([r - offset for r in rings], weights)
     k = supersample
-    mean = _grey_means(design, grid, homography, coverage > 0, k) if design.grey else None
+    mean = None
+    if design.grey:
+        mean = _grey_means(design, local, _window_homography(window, homography), coverage > 0, k,
+                           progress)
     log = {"stage": "warp", "homography_mm_to_px": homography.as_list(),
            "method": "polygon vertices mapped through the homography; exact area coverage "
                      "of each mirror footprint" + (f"; linear intensity averaged over {k}x{k} "
                                                    "points per mirror" if design.grey else ""),
-           "pixel_layout": grid.layout.value, "lit_mirrors": int(np.count_nonzero(coverage)), **fits}
-    return Warped(design, coverage, mean, log)
+           "pixel_layout": grid.layout.value, "lit_mirrors": int(np.count_nonzero(coverage)),
+           **fits, "window_px": {"rows": [window.row0, window.row1],
+                                 "cols": [window.col0, window.col1]}}
+    return Warped(design, coverage, mean, log, window, homography)
 
 
 def usable_maximum(warped: Warped, grid: ProjectorGrid, response,
                    flat: FlatField | None) -> tuple[float, FlatCorrection]:
-    """``(I_usable mW/cm^2, correction)``: full scale times the field's minimum over the design."""
+    """``(I_usable mW/cm^2, correction)``: full scale times the field's minimum over the design.
+
+    ``grid`` and ``flat`` are the device's or already the window's (:meth:`Warped.local`).
+    """
+    grid, _, flat = warped.local(grid, flat)
     correction = flat_correction(flat, grid, warped.footprint)
     full = float(response.intensity_range_mw_cm2[1])
     return full * correction.usable_fraction, correction
 
 
+def _embedded(frame: "Frame", window: GridWindow) -> "Frame | None":
+    """``frame`` (on ``window``) in the full grid, or ``None`` if some array is not uniform
+    on the window's rim (then outside the window cannot be assumed to match it)."""
+    if window.is_whole:
+        return frame
+    changes = {}
+    for f in dataclasses.fields(frame):
+        value = getattr(frame, f.name)
+        if isinstance(value, np.ndarray) and value.shape[:2] == window.shape:
+            fill = window.rim_value(value)
+            if fill is None:
+                return None
+            changes[f.name] = window.embed(value, fill)
+    return dataclasses.replace(frame, **changes)
+
+
+def in_window(warped: Warped, grid: ProjectorGrid, homography: Homography,
+              flat: FlatField | None, options: FrameOptions,
+              render: Callable[[Warped, ProjectorGrid, Homography, FlatField | None], "Frame"], *,
+              progress: Progress | None = None) -> "Frame":
+    """Stages 2-4 on the design's window of mirrors; the frame embedded in ``grid``.
+
+    ``render(warped, grid, homography, flat) -> Frame`` runs the stages (:func:`finish`
+    with its options bound) and is given the window's grid, homography and flat field.
+    Outside the window every mirror is dark: each frame array is embedded with the
+    value it holds all along the window's rim.  If some array is not uniform there (a
+    stage gave dark mirrors different values, e.g. a black level times a flat field),
+    the frame is rendered again on the whole grid, so the result never depends on the
+    window.  Floyd-Steinberg diffusion carries error right and down, so its window
+    runs from the design's first row to the bottom of the grid, full width; ordered
+    dithering keeps its phase because windows start on multiples of 8.
+    """
+    if options.dither is Quantiser.DIFFUSION:
+        full = warped.window.full
+        warped = warped.widened(GridWindow(full, warped.window.row0, full.height_px, 0, full.width_px))
+    if progress is not None:
+        progress("levels", 0, 1)
+    local_grid, local_h, local_flat = warped.local(grid, flat)
+    frame = _embedded(render(warped, local_grid, local_h, local_flat), warped.window)
+    if frame is None:
+        whole = warped.widened(grid.whole())
+        frame = render(whole, grid, homography, flat)
+    if progress is not None:
+        progress("levels", 1, 1)
+    return frame
+
+
 def render_frame(design: ExposureDesign, grid: ProjectorGrid, homography: Homography, response,
                  flat: FlatField | None = None, options: FrameOptions = FrameOptions(), *,
-                 dose_scale: float = 1.0, levels: LevelModel | None = None) -> Frame:
+                 dose_scale: float = 1.0, levels: LevelModel | None = None,
+                 progress: Progress | None = None) -> Frame:
     """Render one design into the native grid of a projector (all stages).
 
     Parameters
@@ -265,15 +404,19 @@ def render_frame(design: ExposureDesign, grid: ProjectorGrid, homography: Homogr
         How levels become light in the mode the frame is shown in
         (:func:`maskgen.projector.dose.level_model`: linear in on-time for DMD pattern
         modes); default: ``response`` as measured (video frames).
+    progress : callable, optional
+        ``progress(stage, done, total)`` (:data:`Progress`).
 
     Raises
     ------
     RenderError
         Design outside the field, or asking for more than the usable maximum intensity.
     """
-    warped = warp(design, grid, homography, options.supersample)
-    return finish(warped, grid, homography, response, flat, options, dose_scale=dose_scale,
-                  levels=levels)
+    warped = warp(design, grid, homography, options.supersample, progress=progress)
+
+    def stages(w, g, h, f):
+        return finish(w, g, h, response, f, options, dose_scale=dose_scale, levels=levels)
+    return in_window(warped, grid, homography, flat, options, stages, progress=progress)
 
 
 def finish(warped: Warped, grid: ProjectorGrid, homography: Homography, response,
@@ -305,7 +448,8 @@ def finish(warped: Warped, grid: ProjectorGrid, homography: Homography, response
     log = [warped.log]
     u = target * dose_scale / usable
     clipped_top = int(np.count_nonzero(u > 1.0 + INTENSITY_SLACK))
-    command = np.clip(u, 0.0, 1.0) * correction.attenuation  # fraction of full scale
+    command = np.clip(u, 0.0, 1.0, out=u)  # fraction of full scale; u is done with
+    command *= correction.attenuation
     log.append({"stage": "flat_field", **correction.describe(full), "dose_scale": dose_scale,
                 "clipped_to_usable_max_px": clipped_top})
     # -- response: the level model of the frame mode (maskgen.projector.dose) ---------------
@@ -346,18 +490,28 @@ def mirror_areas_mm2(grid: ProjectorGrid, homography: Homography) -> np.ndarray:
     return out
 
 
+def _area_weighted_sums(grid: ProjectorGrid, homography: Homography, *arrays: np.ndarray) -> list[float]:
+    """``sum(a * mirror area)`` for each ``(H, W)`` array, in row bands (mm^2 x a's unit)."""
+    sums = [0.0] * len(arrays)
+    for r0, r1 in grid.row_bands(256):
+        area = homography.mm2_per_px2(grid.mirror_centres(r0, r1)) * grid.mirror_area
+        for i, a in enumerate(arrays):
+            sums[i] += float(np.sum(a[r0:r1] * area))
+    return sums
+
+
 def area_check(frame: Frame, design: ExposureDesign, grid: ProjectorGrid,
                homography: Homography) -> dict:
     """On/off: lit area of the frame vs the design; grey: integrated power, mW."""
-    area = mirror_areas_mm2(grid, homography)
     if design.grey:
-        want = float(np.sum(frame.target_mw_cm2 * area)) / 100.0  # mW/cm^2 x mm^2 -> mW
-        got = float(np.sum(frame.delivered_mw_cm2 * area)) / 100.0
+        want, got = (v / 100.0 for v in  # mW/cm^2 x mm^2 -> mW
+                     _area_weighted_sums(grid, homography, frame.target_mw_cm2, frame.delivered_mw_cm2))
         return {"power": {"design_mw": want, "frame_mw": got,
                           "relative_error": got / want - 1.0 if want else 0.0}}
     want = float(design.lit.area)
-    coverage_area = float(np.sum(frame.coverage * area))
-    got = float(np.sum(frame.delivered_mw_cm2 / frame.lit_mw_cm2 * area))
+    coverage_area, delivered = _area_weighted_sums(grid, homography, frame.coverage,
+                                                   frame.delivered_mw_cm2)
+    got = delivered / frame.lit_mw_cm2
     return {"lit_area": {"design_mm2": want, "coverage_mm2": coverage_area, "frame_mm2": got,
                          "relative_error": got / want - 1.0 if want else 0.0}}
 
@@ -380,7 +534,8 @@ def roundtrip_check(frame: Frame, design: ExposureDesign, grid: ProjectorGrid,
     edges = design.sheet.boundary if design.grey else design.lit.boundary.union(design.sheet.boundary)
     inside = shapely.contains_xy(design.sheet, pts[:, 0], pts[:, 1])
     far = np.zeros(len(pts), dtype=bool)
-    far[inside] = shapely.distance(shapely.points(pts[inside]), edges) > margin_mm[inside]
+    shapely.prepare(edges)  # indexed distances: the edges have thousands of segments
+    far[inside] = ~shapely.dwithin(edges, shapely.points(pts[inside]), margin_mm[inside])
     if not far.any():
         return {"points": 0, "max_error_mw_cm2": None, "rms_error_mw_cm2": None,
                 "max_relative_error": None, "edge_margin_px": margin_px}

@@ -35,8 +35,9 @@ resampling the diamond layout needs (a square stays square).
 """
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import Enum
 from typing import Iterator, Sequence
 
@@ -75,7 +76,6 @@ class ProjectorGrid:
     width_px: int
     height_px: int
     layout: PixelLayout = PixelLayout.ORTHOGONAL
-    _index: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         try:
@@ -91,13 +91,25 @@ class ProjectorGrid:
             raise RenderError(f"a {self.width_px} x {self.height_px} px grid has "
                               f"{self.width_px * self.height_px} mirrors; at most {MAX_MIRRORS} "
                               "(7680 x 4320) are supported")
-        rows, cols = np.mgrid[0:self.height_px, 0:self.width_px].astype(np.int32)
+
+    @functools.cached_property
+    def _index(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lj, li)``: the lattice cell of every native mirror, ``(H, W) int32`` each.
+
+        Built on first use (it is as large as two frames); the per-row work uses
+        :meth:`lattice_cells` instead.
+        """
+        rows = np.arange(self.height_px, dtype=np.int32)[:, None]
+        cols = np.arange(self.width_px, dtype=np.int32)[None, :]
+        return tuple(np.ascontiguousarray(np.broadcast_to(a, self.shape))
+                     for a in self.lattice_cells(rows, cols))
+
+    def lattice_cells(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(lj, li)``: lattice row and column of mirrors ``(rows, cols)`` (broadcast, int)."""
         if self.diamond:
-            li = cols + (rows + 1) // 2
-            lj = cols - rows // 2 + self.j_off
-        else:
-            li, lj = cols, rows
-        object.__setattr__(self, "_index", (lj.astype(np.int32), li.astype(np.int32)))
+            return cols - rows // 2 + self.j_off, cols + (rows + 1) // 2
+        lj, li = np.broadcast_arrays(rows, cols)
+        return lj, li
 
     @property
     def diamond(self) -> bool:
@@ -168,28 +180,40 @@ class ProjectorGrid:
             return np.stack([cols + 0.5 + 0.5 * (rows % 2), 0.5 * rows + 0.5], axis=-1)
         return np.stack([cols + 0.5, rows + 0.5], axis=-1)
 
-    def subsamples(self, k: int, r0: int = 0, r1: int | None = None) -> np.ndarray:
-        """``k x k`` evenly spread points inside each mirror of rows ``r0:r1``.
+    @property
+    def lattice_matrix(self) -> np.ndarray:
+        """``(3, 3)``: homogeneous lattice ``(u, v, 1)`` -> plane ``(X, Y, 1)`` (affine)."""
+        if not self.diamond:
+            return np.eye(3)
+        j = float(self.j_off)
+        return np.array([[0.5, 0.5, -0.5 * j], [0.5, -0.5, 0.5 * (j + 1.0)], [0.0, 0.0, 1.0]])
 
-        Returns ``(rows, W, k*k, 2) float64`` plane coordinates (the lattice cell's
-        sub-grid mapped back, so each point carries the same share of the mirror's area).
+    @staticmethod
+    def subsample_offsets(k: int) -> np.ndarray:
+        """``(k*k, 2)``: lattice offsets ``(du, dv)`` of ``k x k`` points inside a mirror.
+
+        Each mirror is one lattice cell ``[i, i+1) x [j, j+1)``; the points are the
+        centres of its ``k x k`` equal sub-squares, so each carries the same share of
+        the mirror's area.  Plane coordinates follow with :attr:`lattice_matrix`.
         """
-        r1 = self.height_px if r1 is None else r1
-        lj, li = self._index[0][r0:r1], self._index[1][r0:r1]
         offs = (np.arange(k) + 0.5) / k
         du, dv = np.meshgrid(offs, offs)
-        uv = np.stack([li[..., None] + du.ravel(), lj[..., None] + dv.ravel()], axis=-1)
-        return self.lattice_to_plane(uv)
+        return np.stack([du.ravel(), dv.ravel()], axis=-1)
 
     # -- lattice images ---------------------------------------------------------------
     def to_lattice(self, values: np.ndarray, fill: float = 0.0) -> np.ndarray:
         """Scatter a native ``(H, W)`` array into the lattice (cells off the field = ``fill``)."""
-        out = np.full(self.lattice_shape, fill, dtype=np.result_type(values, np.float32))
+        dtype = np.result_type(values, np.float32)
+        if not self.diamond:  # the lattice is the native grid
+            return np.array(values, dtype=dtype)
+        out = np.full(self.lattice_shape, fill, dtype=dtype)
         out[self._index] = values
         return out
 
     def from_lattice(self, lattice: np.ndarray) -> np.ndarray:
         """Gather the native ``(H, W)`` array from a lattice image."""
+        if not self.diamond:
+            return lattice
         return lattice[self._index]
 
     def coverage(self, rings: Sequence[np.ndarray], weights: Sequence[float]) -> np.ndarray:
@@ -213,7 +237,7 @@ class ProjectorGrid:
         out = np.zeros((rows, cols))
         for r0, cover in coverage_bands(edges, cols, rows):
             out[r0:r0 + len(cover)] = cover
-        cov = np.clip(self.from_lattice(out), 0.0, 1.0)
+        cov = np.clip(self.from_lattice(out), 0.0, 1.0, out=None if self.diamond else out)
         # the running sums along rows leave ~1e-16 residue right of every edge: snap it
         cov[cov < COVERAGE_EPS] = 0.0
         cov[cov > 1.0 - COVERAGE_EPS] = 1.0
@@ -256,3 +280,140 @@ class ProjectorGrid:
         k = lambda s: 2 * int(math.ceil(3 * s)) + 1  # noqa: E731
         return cv2.GaussianBlur(np.asarray(values, dtype=np.float64), (k(sx), k(sy)), sx, sigmaY=sy,
                                 borderType=cv2.BORDER_REPLICATE)
+
+    def window(self, box: tuple[float, float, float, float], margin_px: float = 0.0,
+               align: int = 8) -> "GridWindow":
+        """The native rows and columns of every mirror meeting a plane box, plus a margin.
+
+        Parameters
+        ----------
+        box : (X0, Y0, X1, Y1)
+            Projector-plane rectangle, px.
+        margin_px : float
+            Grown by this on every side, plane px (column pitches).
+        align : int
+            First row and column rounded down to a multiple of this (even, so a diamond
+            window keeps the full grid's row parity; 8 keeps the Bayer dither's phase).
+        """
+        x0, y0, x1, y1 = (float(v) for v in box)
+        m = float(margin_px)
+        if self.diamond:  # mirror (r, c) spans X in [c, c + 3/2], Y in [r/2, r/2 + 1]
+            r0, r1 = math.floor(2 * (y0 - m)) - 2, math.ceil(2 * (y1 + m)) + 1
+            c0, c1 = math.floor(x0 - m) - 2, math.ceil(x1 + m) + 1
+        else:
+            r0, r1 = math.floor(y0 - m), math.ceil(y1 + m)
+            c0, c1 = math.floor(x0 - m), math.ceil(x1 + m)
+        r0, c0 = max(r0, 0) // align * align, max(c0, 0) // align * align
+        r1, c1 = min(max(r1, r0 + 1), self.height_px), min(max(c1, c0 + 1), self.width_px)
+        return GridWindow(self, r0, r1, c0, c1)
+
+    def whole(self) -> "GridWindow":
+        """The window that is the whole grid."""
+        return GridWindow(self, 0, self.height_px, 0, self.width_px)
+
+
+@dataclass(frozen=True, eq=False)
+class GridWindow:
+    """Native rows ``row0:row1`` and columns ``col0:col1`` of a grid: a grid of its own.
+
+    A design usually lights a small part of the field; its frame is computed on the
+    window of mirrors that holds it and embedded in the full grid at the end (dark
+    elsewhere).  The window's plane is the full grid's plane shifted by
+    :attr:`plane_offset` -- for diamond mirrors this needs an even ``row0``, which
+    keeps every row's half-column offset -- so each mirror has the same footprint,
+    translated.
+
+    Parameters
+    ----------
+    full : ProjectorGrid
+    row0, row1, col0, col1 : int
+        Native rows and columns, half-open, px.
+    """
+
+    full: ProjectorGrid
+    row0: int
+    row1: int
+    col0: int
+    col1: int
+
+    def __post_init__(self) -> None:
+        h, w = self.full.shape
+        if not (0 <= self.row0 < self.row1 <= h and 0 <= self.col0 < self.col1 <= w):
+            raise RenderError(f"window rows {self.row0}:{self.row1}, cols {self.col0}:{self.col1} "
+                              f"must lie within the {w} x {h} px grid")
+        if self.full.diamond and self.row0 % 2:
+            raise RenderError(f"a diamond-grid window must start on an even row, not {self.row0}")
+
+    @functools.cached_property
+    def grid(self) -> ProjectorGrid:
+        if self.is_whole:
+            return self.full
+        return ProjectorGrid(self.col1 - self.col0, self.row1 - self.row0, self.full.layout)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.row1 - self.row0, self.col1 - self.col0
+
+    @property
+    def is_whole(self) -> bool:
+        return self.shape == self.full.shape
+
+    @property
+    def slices(self) -> tuple[slice, slice]:
+        return slice(self.row0, self.row1), slice(self.col0, self.col1)
+
+    @property
+    def plane_offset(self) -> tuple[float, float]:
+        """Full-grid plane position of the window plane's origin, px."""
+        return float(self.col0), self.row0 / 2 if self.full.diamond else float(self.row0)
+
+    @property
+    def plane_shift(self) -> np.ndarray:
+        """``(3, 3)``: homogeneous full-grid plane px -> window plane px."""
+        dx, dy = self.plane_offset
+        return np.array([[1.0, 0.0, -dx], [0.0, 1.0, -dy], [0.0, 0.0, 1.0]])
+
+    def crop(self, values: np.ndarray) -> np.ndarray:
+        """The window's part of a full-grid ``(H, W, ...)`` array (a view)."""
+        return np.asarray(values)[self.slices]
+
+    def embed(self, values: np.ndarray, fill: float = 0) -> np.ndarray:
+        """A full-grid array holding window ``values (h, w, ...)`` and ``fill`` elsewhere.
+
+        With ``fill == 0`` the array is allocated zeroed, so memory pages outside the
+        window are never touched (a large, mostly dark frame costs the window's size).
+        """
+        values = np.asarray(values)
+        if self.is_whole:
+            return values
+        shape = self.full.shape + values.shape[2:]
+        out = np.zeros(shape, values.dtype) if fill == 0 else np.full(shape, fill, values.dtype)
+        out[self.slices] = values
+        return out
+
+    def take(self, values: np.ndarray, source: "GridWindow") -> np.ndarray:
+        """This window's part of ``values`` known on window ``source`` (0 where it is not)."""
+        values = np.asarray(values)
+        out = np.zeros(self.shape + values.shape[2:], values.dtype)
+        r0, r1 = max(self.row0, source.row0), min(self.row1, source.row1)
+        c0, c1 = max(self.col0, source.col0), min(self.col1, source.col1)
+        if r0 < r1 and c0 < c1:
+            out[r0 - self.row0:r1 - self.row0, c0 - self.col0:c1 - self.col0] = \
+                values[r0 - source.row0:r1 - source.row0, c0 - source.col0:c1 - source.col0]
+        return out
+
+    def rim_value(self, values: np.ndarray) -> float | None:
+        """The one value window ``values`` hold on every window edge inside the grid.
+
+        ``None`` if the edges are not uniform; 0 for the whole grid (no such edge).  A
+        stage that gives every dark mirror the same value gave it on the rim, so
+        embedding with it (:meth:`embed`) changes nothing.
+        """
+        v = np.asarray(values)
+        h, w = self.full.shape
+        rims = [r for r, inside in ((v[0], self.row0 > 0), (v[-1], self.row1 < h),
+                                    (v[:, 0], self.col0 > 0), (v[:, -1], self.col1 < w)) if inside]
+        if not rims:
+            return 0
+        first = rims[0].flat[0]
+        return first.item() if all(np.all(r == first) for r in rims) else None

@@ -44,7 +44,8 @@ from maskgen.projector.designs import ExposureDesign
 from maskgen.projector.devices import Device, ExposureError, Packing
 from maskgen.projector.dose import FrameMode, LevelModel, level_model
 from maskgen.projector.flatfield import FlatField
-from maskgen.projector.frames import Frame, FrameOptions, finish, usable_maximum, warp
+from maskgen.projector.frames import (Frame, FrameOptions, Progress, finish, in_window,
+                                      usable_maximum, warp)
 from maskgen.projector.geometry import Homography
 
 if sys.version_info >= (3, 11):
@@ -310,8 +311,12 @@ class PreparedStep:
 
 
 def prepare_step(setup: Setup, spec: StepSpec, design: ExposureDesign, *,
-                 default_exposure_s: float | None = None) -> PreparedStep:
+                 default_exposure_s: float | None = None,
+                 progress: Progress | None = None) -> PreparedStep:
     """Place, render and time one step; everything that can be refused is refused here.
+
+    ``progress(stage, done, total)`` is told how the rendering proceeds
+    (:data:`maskgen.projector.frames.Progress`).
 
     Raises
     ------
@@ -327,7 +332,7 @@ def prepare_step(setup: Setup, spec: StepSpec, design: ExposureDesign, *,
                               "design's intensities come from its calibration")
         design = design.with_lit_intensity(spec.intensity_mw_cm2)
     grid = setup.grid
-    warped = warp(design, grid, setup.homography, setup.options.supersample)
+    warped = warp(design, grid, setup.homography, setup.options.supersample, progress=progress)
     usable, _ = usable_maximum(warped, grid, setup.response, setup.flat)
     if spec.dose_mj_cm2 is not None:
         if design.grey:
@@ -353,8 +358,12 @@ def prepare_step(setup: Setup, spec: StepSpec, design: ExposureDesign, *,
                           f"(0, {MAX_STEP_S:g}] s")
     plan = plan_exposure(max(1, round(exposure_s * 1e6)), setup.mode, setup.options.bits,
                          setup.device, max_pattern_us=spec.max_pattern_exposure_us)
-    frame = finish(warped, grid, setup.homography, setup.response, setup.flat, setup.options,
-                   dose_scale=plan.dose_scale, levels=setup.levels)
+
+    def stages(w, g, h, f):
+        return finish(w, g, h, setup.response, f, setup.options, dose_scale=plan.dose_scale,
+                      levels=setup.levels)
+    frame = in_window(warped, grid, setup.homography, setup.flat, setup.options, stages,
+                      progress=progress)
     if not design.grey and frame.coverage.any() and not frame.levels.any():
         lowest = float(setup.levels.intensity(np.array([1.0 / setup.options.full_level]))[0])
         unit = "mW/cm2" if setup.units == "mW/cm2" else "x full on"

@@ -243,6 +243,8 @@ quantised and packed for the device. Nothing is written if any step is refused;
 frames are written one by one with the manifest rewritten after each, so an
 interrupted run leaves valid frames and a consistent manifest. A rerun with --force
 removes the frames the previous manifest listed (and nothing else) before writing.
+Progress goes to stderr: a line per step of a sequence, and for a frame that takes
+over 2 s a status line (rewritten in place on a terminal, every 10 s in a log).
 
 \b
 Examples:
@@ -294,6 +296,7 @@ Examples:
 def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits, dither, supersample,
            led, out, preview, photo, allow_dose_error, force, **step_opts):
     from maskgen import __version__
+    from maskgen.cli.progress import FrameProgress
     from maskgen.projector.manifest import Manifest, pack_images, schedule
     from maskgen.projector.sequence import prepare_step, read_sequence
 
@@ -323,10 +326,17 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
         spec, device, geometry, calibration, flat, flat_smooth, mode, bits, dither, supersample,
         led, design_cal)
     prepared = []
-    for k, (s, (design, _)) in enumerate(zip(spec.steps, loaded)):
-        step = prepare_step(setup, s, design, default_exposure_s=default_exposure)
-        prepared.append(step)
-        _report_step(k, len(spec.steps), step, setup)
+    progress = FrameProgress()  # stderr: step lines, and progress of frames over 2 s
+    try:
+        for k, (s, (design, _)) in enumerate(zip(spec.steps, loaded)):
+            report = progress.step(k + 1, len(spec.steps), s.name or design.name)
+            step = prepare_step(setup, s, design, default_exposure_s=default_exposure,
+                                progress=report)
+            progress.done()
+            prepared.append(step)
+            _report_step(k, len(spec.steps), step, setup)
+    finally:
+        progress.done()
     photo_img = None
     if preview:
         photo_path = Path(photo) if photo else geometry_photo

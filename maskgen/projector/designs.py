@@ -22,6 +22,8 @@ from maskgen.layout import Layout, as_multipolygon
 
 #: Vertices per full circle of a disk's outline (area error ~ 2 pi^2 / (3 n^2) ~ 1e-6).
 CIRCLE_VERTICES = 2048
+#: Largest disk radius, mm (the largest pattern size).
+MAX_RADIUS_MM = 10_000.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -154,10 +156,14 @@ def from_radial_profile(R_mm: np.ndarray, intensity_mw_cm2: np.ndarray, *, radiu
     """
     R = np.asarray(R_mm, dtype=float)
     I = np.asarray(intensity_mw_cm2, dtype=float)
-    if R.ndim != 1 or R.shape != I.shape or R.size < 2 or np.any(np.diff(R) <= 0):
-        raise DesignError(f"{name}: radial profile needs >= 2 increasing radii with one intensity each")
+    if R.ndim != 1 or R.shape != I.shape or R.size < 2 or not np.all(np.isfinite(R)) \
+            or np.any(np.diff(R) <= 0):
+        raise DesignError(f"{name}: radial profile needs >= 2 finite, increasing radii with one "
+                          "intensity each")
     if not (np.all(np.isfinite(I)) and np.all(I >= 0)):
         raise DesignError(f"{name}: radial intensities must be finite and >= 0 mW/cm2")
+    if not (math.isfinite(radius) and 0 < radius <= MAX_RADIUS_MM):
+        raise DesignError(f"{name}: radius={radius!r} must be a number in (0, {MAX_RADIUS_MM:g}] mm")
     if not (0 <= hole < radius):
         raise DesignError(f"{name}: hole={hole!r} must be in [0, radius={radius!r}) mm")
 

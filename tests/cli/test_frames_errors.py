@@ -43,6 +43,11 @@ def lab(tmp_path_factory):
     # a grey disk PNG whose sidecar report is not JSON
     (d / "cap.png").write_bytes((d / "corrupt.png").read_bytes())
     (d / "cap.json").write_text("{broken")
+    for name, radius, radii in [("cap_huge", 1e308, [0, 1, 2]), ("cap_nan", float("nan"), [0, 1, 2]),
+                                ("cap_radii", 2.0, [0, float("nan"), 2])]:
+        (d / f"{name}.png").write_bytes(b"read through its report")
+        (d / f"{name}.json").write_text(json.dumps({"profile": {"R_mm": radii, "intensity_mw_cm2": [1, 2, 3]},
+                                                    "design": {"radius_mm": radius}}))
     device = {"name": "test 96x72", "width_px": 96, "height_px": 72, "pixel_layout": "orthogonal"}
     base = {"schema": GEOMETRY, "homography_mm_to_px": H_DEVICE, "device": device,
             "reprojection": {}, "points": {}}
@@ -121,6 +126,9 @@ FRAMES_CASES = [
     (["@notimg.png", "--exposure", 1], "sidecar report notimg.json"),
     (["@cap.png", "--exposure", 1], "@cap.json: not valid JSON"),
     (["@empty.csv", "--exposure", 1], "design @empty.csv: use a template"),
+    (["@cap_huge.png"], "cap_huge: radius=1e+308 must be a number in (0, 10000] mm"),
+    (["@cap_nan.png"], "cap_nan: radius=nan must be a number in (0, 10000] mm"),
+    (["@cap_radii.png"], "cap_radii: radial profile needs >= 2 finite, increasing radii"),
     (["@bad.toml", "--exposure", 1], "@bad.toml"),
     # --device
     (["--device", "nope"], "device 'nope' is neither a profile"),

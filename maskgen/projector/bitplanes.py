@@ -230,7 +230,9 @@ def plan_exposure(total_us: int, mode: Mode | str, bits: int, device: Device, *,
     n = max(1, math.ceil(total_us / cap))
     pattern = math.ceil(total_us / n)
     depth = 1 if mode is Mode.DITHER else bits
-    floor = device.min_exposure_for_bits(depth)  # a b-bit pattern's own minimum (DLPC350/900 tables)
+    # a b-bit pattern's own minimum (DLPC350/900 tables); a 1-bit pattern (dithered
+    # frame, reset flash) has the profile's min_exposure_us even on a grey-only device
+    floor = device.min_exposure_us if depth == 1 else device.min_exposure_for_bits(depth)
     if pattern < floor:
         raise ExposureError(f"an exposure of {total_us} us is below {device.name}'s minimum of "
                             f"{floor} us per {depth}-bit pattern")

@@ -325,6 +325,15 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
     setup, prov, camera, geometry_photo, default_exposure = build_setup(
         spec, device, geometry, calibration, flat, flat_smooth, mode, bits, dither, supersample,
         led, design_cal)
+    photo_img = None  # read before rendering: a bad --photo is refused at once
+    if preview:
+        photo_path = Path(photo) if photo else geometry_photo
+        if camera is None or photo_path is None:
+            raise click.UsageError("--preview needs --geometry from a camera calibration (and its "
+                                   "photo, or --photo)")
+        from maskgen.cli.projector import read_image
+
+        photo_img = read_image(photo_path, "--photo")
     prepared = []
     progress = FrameProgress()  # stderr: step lines, and progress of frames over 2 s
     try:
@@ -337,15 +346,6 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
             _report_step(k, len(spec.steps), step, setup)
     finally:
         progress.done()
-    photo_img = None
-    if preview:
-        photo_path = Path(photo) if photo else geometry_photo
-        if camera is None or photo_path is None:
-            raise click.UsageError("--preview needs --geometry from a camera calibration (and its "
-                                   "photo, or --photo)")
-        from maskgen.cli.projector import read_image
-
-        photo_img = read_image(photo_path, "--photo")
     provenance = {"maskgen_version": __version__,
                   "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                   "command": f"maskgen frames {source}", "sequence": spec.source, **prov,

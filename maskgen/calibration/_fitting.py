@@ -315,19 +315,25 @@ def invert_pchip(interp: PchipInterpolator, x: np.ndarray, y: np.ndarray,
     The segment is found from the knot values; the cubic on it is monotone, so the
     safeguarded Newton iteration converges to machine precision.  ``target`` must lie
     within the knot value range (checked by the caller).  On a plateau the smallest
-    ``x`` is returned.
+    ``x`` is returned.  Targets go in chunks of :data:`SOLVE_CHUNK` (elementwise).
     """
     sign = 1.0 if increasing else -1.0
     yk = sign * np.asarray(y, float)
-    t = sign * np.asarray(target, float)
-    k = np.clip(np.searchsorted(yk, t, side="left") - 1, 0, x.size - 2)
-    lo, hi = x[k], x[k + 1]
-    dy = yk[k + 1] - yk[k]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        frac = np.where(dy > 0, (t - yk[k]) / dy, 0.0)
     deriv = interp.derivative()
-    return solve_increasing(lambda v: sign * interp(v), lambda v: sign * deriv(v),
-                            t, lo, hi, lo + np.clip(frac, 0, 1) * (hi - lo))
+    target = np.asarray(target, float)
+    out = np.empty(target.shape)
+    flat_target, flat_out = target.reshape(-1), out.reshape(-1)
+    for s in range(0, flat_target.size, SOLVE_CHUNK):
+        t = sign * flat_target[s:s + SOLVE_CHUNK]
+        k = np.clip(np.searchsorted(yk, t, side="left") - 1, 0, x.size - 2)
+        lo, hi = x[k], x[k + 1]
+        dy = yk[k + 1] - yk[k]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            frac = np.where(dy > 0, (t - yk[k]) / dy, 0.0)
+        flat_out[s:s + SOLVE_CHUNK] = solve_increasing(
+            lambda v: sign * interp(v), lambda v: sign * deriv(v), t, lo, hi,
+            lo + np.clip(frac, 0, 1) * (hi - lo))
+    return out
 
 
 def as_float_array(values, name: str) -> tuple[np.ndarray, bool]:

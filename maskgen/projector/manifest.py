@@ -162,7 +162,9 @@ def pack_images(blocks: list[Block], setup: Setup, *, prefix: str = "frame",
 
     for block in blocks:
         for p in block.patterns:
-            key = hashlib.sha256(np.ascontiguousarray(p.data).tobytes() + bytes([p.depth])).digest()
+            digest = hashlib.sha256(memoryview(np.ascontiguousarray(p.data)).cast("B"))  # no copy
+            digest.update(bytes([p.depth]))
+            key = digest.digest()
             if key in seen:
                 p.slot = seen[key]
                 placed.append(p)

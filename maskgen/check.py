@@ -3,7 +3,7 @@
 For each interface segment (a lit boundary edge not on the sheet edge) it reports the
 angle to the director, the angle error to the nearest of +-theta (paper eq. 1), and
 the relative length mismatch ``|dl_A/dl - 1|`` that the lit side would impose
-(PHYSICS.md section 2).  Works on any layout: a library pattern, or geometry read
+(docs/physics.md §2.3).  Works on any layout: a library pattern, or geometry read
 back from a file.
 """
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Exact isometries of the on/off cone metrics (PHYSICS.md section 3).
+"""Exact isometries of the on/off cone metrics (docs/physics.md §3.3).
 
 These are the cheapest models of a cone, anti-cone or cone-array scene: piecewise
 linear maps of the flat sheet whose metric equals the target metric exactly

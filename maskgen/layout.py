@@ -190,7 +190,7 @@ def find_tips(lit: BaseGeometry, sheet: Polygon, material: Material,
 
     For each vertex, the lit sectors between its incident interface edges are mapped
     through the activated metric ``diag(lam_par, lam_perp)`` (director frame); the
-    deficit is minus the total change of their angles (PHYSICS.md section 3).  This is
+    deficit is minus the total change of their angles (docs/physics.md §3.2).  This is
     geometry, independent of the closed-form Omega it is tested against.
     """
     size = max(sheet.bounds[2] - sheet.bounds[0], sheet.bounds[3] - sheet.bounds[1])

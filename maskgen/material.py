@@ -1,10 +1,10 @@
 """Material model: stretches, the compatible interface angle and tip angles.
 
 A stimulated sheet stretches by ``lam_par`` along its director and by
-``lam_perp = lam_par**(-nu)`` across it (PHYSICS.md section 1).  A lit/dark interface
+``lam_perp = lam_par**(-nu)`` across it (docs/physics.md §1).  A lit/dark interface
 keeps its length only at ``theta = +-arctan(gamma)`` to the director, with
-``gamma = sqrt((1 - lam_par**2) / (lam_perp**2 - 1))`` (paper eq. 1, PHYSICS.md
-section 2).
+``gamma = sqrt((1 - lam_par**2) / (lam_perp**2 - 1))`` (paper eq. 1, docs/physics.md
+§2).
 
 Everything here is evaluated through ``L = ln(lam_par)`` with ``expm1`` so nothing
 cancels as ``lam_par -> 1``::
@@ -24,7 +24,7 @@ import numpy as np
 
 from maskgen.errors import MaterialError
 
-#: Poisson-like ratios named in PHYSICS.md section 1.
+#: Poisson-like ratios named in docs/physics.md §1.
 NU_LCE = 0.5
 NU_PHOTO_GLASS = 2.0
 NU_BARROMORPH = 0.0
@@ -74,7 +74,7 @@ class Material:
 
     @property
     def lam_perp(self) -> float:
-        """Perpendicular stretch ``lam_par**(-nu)`` (PHYSICS.md section 1)."""
+        """Perpendicular stretch ``lam_par**(-nu)`` (docs/physics.md §1)."""
         return math.exp(-self.nu * self.log_lam_par)
 
     @property
@@ -92,7 +92,7 @@ class Material:
         """(sin-like, cos-like) legs whose atan2 is theta; both >= 0."""
         a, b = self.one_minus_lam_par_sq, self.lam_perp_sq_minus_one
         if a == 0.0 and b == 0.0:
-            # lam_par == 1: the limit gamma -> 1/sqrt(nu) (PHYSICS.md section 2)
+            # lam_par == 1: the limit gamma -> 1/sqrt(nu) (docs/physics.md §2.1)
             return 1.0, math.sqrt(self.nu)
         if a * b < 0.0:
             # Both stretches on the same side of 1.  Unreachable for nu >= 0 (validated
@@ -156,7 +156,7 @@ class Material:
         x = self.length_ratio_sq_minus_one(vectors)
         return np.abs(x) / (np.sqrt(1.0 + x) + 1.0)
 
-    # -- tips (PHYSICS.md section 3) -----------------------------------------------
+    # -- tips (docs/physics.md §3) --------------------------------------------------
     def sector_angle_change(self, u1: np.ndarray, u2: np.ndarray) -> np.ndarray:
         """Change of the angle of lit sectors from direction u1 counter-clockwise to u2.
 
@@ -181,7 +181,7 @@ class Material:
 
     @property
     def cone_deficit_rad(self) -> float:
-        """Total angular deficit of the four-wedge cone, rad (PHYSICS.md section 3).
+        """Total angular deficit of the four-wedge cone, rad (docs/physics.md §3.1).
 
         ``Omega = 4 (arctan(gamma lam_perp/lam_par) - arctan(gamma))`` -- the paper's
         printed cone formula inverts the stretch ratio and halves the total.  Written

@@ -3,9 +3,9 @@ into what the relaxer needs -- a mesh, a target metric, a seed shape -- and the
 measurements that say how well the relaxed shape matches theory.
 
 Model only what the scene requires: every scene starts from its exact isometry where
-one is known (the pyramid or saddle of PHYSICS.md section 3, the forward shape of a
-disk, section 4), which removes the slow descent and the inverted-tip minima
-RELAXER-NOTES.md reports; the ``isometry`` model returns that seed directly (the
+one is known (the pyramid or saddle of docs/physics.md §3.3, the forward shape of a
+disk, §4.2), which removes the slow descent and the inverted-tip minima
+of the reference codes (§5.3); the ``isometry`` model returns that seed directly (the
 t -> 0 limit) without any shell relaxation.
 """
 from __future__ import annotations

@@ -33,7 +33,7 @@ def test_magic_angle_limit_and_nu_zero():
 
 @pytest.mark.parametrize("lam", [0.3, 0.8, 0.95])
 def test_sanity_identities(lam):
-    # PHYSICS.md section 2: nu = 1/2 gives gamma^2 = lam (1 + lam); nu = 1 gives gamma = lam
+    # docs/physics.md §2.1: nu = 1/2 gives gamma^2 = lam (1 + lam); nu = 1 gives gamma = lam
     assert Material(lam, 0.5).gamma ** 2 == pytest.approx(lam * (1 + lam), rel=1e-14)
     assert Material(lam, 1.0).gamma == pytest.approx(lam, rel=1e-14)
 
@@ -74,7 +74,7 @@ def test_omega_equals_geometric_sector_route(lam, nu):
     down = np.array([[math.cos(th), -math.sin(th)]])
     change = m.sector_angle_change(up, up_left) + m.sector_angle_change(down_left, down)
     assert -float(change[0]) == pytest.approx(m.cone_deficit_rad, rel=1e-9, abs=1e-13)
-    # the naive formula of PHYSICS.md agrees too
+    # the naive formula of docs/physics.md §2.1 agrees too
     naive = 4 * (math.atan(m.gamma * m.lam_perp / lam) - math.atan(m.gamma))
     assert m.cone_deficit_rad == pytest.approx(naive, rel=1e-8, abs=1e-12)
 

@@ -1,7 +1,7 @@
 """Calibration: measured, monotone, exactly invertible curves from lab data.
 
 lambda_par --material--> intensity (mW/cm²) --projector--> grey level
-(PHYSICS.md section 6).  Typical use, as ``maskgen calibrate`` does it::
+(docs/physics.md §6).  Typical use, as ``maskgen calibrate`` does it::
 
     from maskgen.calibration import (fit_material, fit_projector, read_material_csv,
                                      read_projector_csv, update_calibration, plot_calibration)

@@ -1,4 +1,4 @@
-"""The combined inverse lambda_par -> intensity -> grey level (PHYSICS.md section 6).
+"""The combined inverse lambda_par -> intensity -> grey level (docs/physics.md §6).
 
 ::
 

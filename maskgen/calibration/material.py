@@ -1,6 +1,6 @@
 """Material curve: intensity (mW/cm²) -> lambda_par, fitted and inverted exactly.
 
-Contraction grows with intensity (PHYSICS.md section 6), so lambda_par falls
+Contraction grows with intensity (docs/physics.md §6), so lambda_par falls
 monotonically from ~1.  Two models are fitted to the same data:
 
 * ``pchip`` (default): PCHIP through the binned means of the replicates, after

@@ -20,7 +20,7 @@ BIT_DEPTHS = (8, 16)
 
 
 class MeasuredIn(str, Enum):
-    """How a projector response was measured (PHYSICS.md's dose section; docs/dose.md).
+    """How a projector response was measured (docs/physics.md §6; docs/dose.md).
 
     ``VIDEO``: grey frames through the video input (HDMI / DisplayPort), where the
     controller applies a gamma-like curve; ``PATTERNS``: levels shown in a DMD pattern

@@ -1,8 +1,8 @@
 """Grey-scale azimuthal disks: target surfaces, inverse design, forward problem.
 
 A disk (or annulus) with a concentric-circle director, lit with a radially varying
-stimulus ``lambda_par(R)``, becomes a surface of revolution ``psi(rho)`` (PHYSICS.md
-section 4, paper eqs 2-14).  Modules, bottom up:
+stimulus ``lambda_par(R)``, becomes a surface of revolution ``psi(rho)`` (docs/physics.md
+§4, paper eqs 2-14).  Modules, bottom up:
 
 * :mod:`~maskgen.disk.targets` -- the surfaces ``psi(rho)`` (cone, sphere cap,
   truncated cone, cylinder, constant negative K, a CSV profile);

@@ -1,4 +1,4 @@
-"""What every target surface of revolution ``psi(rho)`` shares (PHYSICS.md section 4).
+"""What every target surface of revolution ``psi(rho)`` shares (docs/physics.md §4.1).
 
 A target gives the distance from the axis ``psi`` (mm) as a function of the meridian
 arclength ``rho`` (mm) from the pole (closed disk, ``psi(0) = 0``) or from the inner

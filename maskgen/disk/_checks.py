@@ -32,7 +32,7 @@ def fraction(name: str, value, *, low_open: bool = True) -> float:
 
 
 def poisson(nu) -> float:
-    """The exponent ``nu >= 0`` of ``lambda_perp = lambda_par**-nu`` (PHYSICS.md section 1)."""
+    """The exponent ``nu >= 0`` of ``lambda_perp = lambda_par**-nu`` (docs/physics.md §1)."""
     if not _is_number(nu) or not math.isfinite(nu) or nu < 0:
         raise DesignError(f"nu={nu!r} must be a finite number >= 0")
     return float(nu)

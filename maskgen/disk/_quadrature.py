@@ -2,7 +2,7 @@
 
 Every integral of the disk design is cumulative, ``F(x) = int_a^x f``, with ``f >= 0``
 (``psi**nu`` for eq. 6, ``lambda**-nu`` for eq. 4, ``sqrt(1 - psi'**2)`` for the
-height).  Two hazards (PHYSICS.md section 4, "Hazards"):
+height).  Two hazards (docs/physics.md §4.5):
 
 * the pole of a closed disk, ``f ~ (x - a)**beta`` with ``beta = nu``: the first panel
   uses a Gauss--Jacobi rule with weight ``(x - a)**beta``, folded into the weights

@@ -1,6 +1,6 @@
 """Closed forms of ``R(rho)`` (eq. 6) for the standard targets: independent test routes.
 
-Mostly ``nu = 1/2`` (paper eqs 8-14, corrected in PHYSICS.md section 4); where the
+Mostly ``nu = 1/2`` (paper eqs 8-14, corrected in docs/physics.md §4.4); where the
 integral of ``psi**nu`` is elementary for other ``nu`` it is given too.  With
 ``lambda_par = psi/R`` (eq. 7) they fix the whole design.  Every function is
 vectorised over ``rho`` (mm) and returns ``R`` (mm).
@@ -130,7 +130,7 @@ def cone_R(rho, sin_alpha: float, nu: float = 0.5) -> np.ndarray:
     """Uniform cone ``psi = rho sin(alpha)``: ``R = rho sin(alpha)**(nu/(1+nu))``.
 
     So ``lambda_par = sin(alpha)**(1/(1+nu))`` everywhere: ``sin(alpha) = lambda_par**(1+nu)``
-    (PHYSICS.md section 4; paper, before eq. 9).
+    (docs/physics.md §4.4; paper, before eq. 9).
     """
     return np.asarray(rho, float) * sin_alpha ** (nu / (1 + nu))
 
@@ -150,7 +150,7 @@ def truncated_cone_R(rho, inner_radius: float, sin_alpha: float, nu: float = 0.5
 
 
 def truncated_cone_R_printed(rho, inner_radius: float, sin_alpha: float) -> np.ndarray:
-    """The paper's printed truncated-cone formula (``nu = 1/2``, correct, PHYSICS.md 4).
+    """The paper's printed truncated-cone formula (``nu = 1/2``, correct, docs/physics.md §4.4).
 
     ``R = ((rho + csc(alpha) R_i) sqrt(psi) - (csc(alpha) - 1) R_i^(3/2))^(2/3)``; it
     cancels as ``alpha -> 0``: prefer :func:`truncated_cone_R`.

@@ -1,6 +1,6 @@
 """Can the material make this design?  Checks with messages naming the radii concerned.
 
-A design is feasible when the target embeds (``|psi'| <= 1``, PHYSICS.md section 4) and
+A design is feasible when the target embeds (``|psi'| <= 1``, docs/physics.md §4.3) and
 the required stretch is a contraction the material delivers,
 ``lam_min <= lambda_par <= 1``.  Checks run on dense samples of the meridian (grid,
 quadrature panel edges and a uniform sample) and report the sampled ranges of the

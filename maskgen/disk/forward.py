@@ -1,6 +1,6 @@
 """Forward problem: the surface of revolution a stimulus ``lambda_par(R)`` makes (eqs 3-4).
 
-On an azimuthal disk (PHYSICS.md section 4) the circle of reference radius ``R``
+On an azimuthal disk (docs/physics.md §4.2) the circle of reference radius ``R``
 becomes a circle of radius ``psi = lambda_par(R) R`` (eq. 3) at meridian arclength
 ``rho(R) = int_R0^R lambda_perp(R') dR'``, ``lambda_perp = lambda_par**-nu`` (eq. 4),
 measured from the centre (``R0 = 0``) or the inner rim (``R0 = hole``).  The height

@@ -1,6 +1,6 @@
 """Inverse design: the stimulus ``lambda_par(R)`` that makes a target surface (eqs 6-7).
 
-For a target ``psi(rho)`` and ``nu >= 0`` (PHYSICS.md section 4)::
+For a target ``psi(rho)`` and ``nu >= 0`` (docs/physics.md §4.3)::
 
     R(rho) = [ (1 + nu) ( int_0^rho psi**nu drho' + c ) ]**(1/(1 + nu))     (eq. 6)
     lambda_par(rho) = psi(rho) / R(rho)                                      (eq. 7)
@@ -48,7 +48,7 @@ from maskgen.material import NU_LCE
 __all__ = ["DEFAULT_LAM_MIN", "Design", "ReferenceMap", "design", "meridian_length"]
 
 #: Smallest lambda_par a design may ask for unless told otherwise (thermal actuation
-#: reaches ~0.6, photo-actuation ~0.9; PHYSICS.md section 1).
+#: reaches ~0.6, photo-actuation ~0.9; docs/physics.md §1).
 DEFAULT_LAM_MIN = 0.3
 #: Dense samples of rho used for the feasibility checks, besides the grid and panel edges.
 CHECK_SAMPLES = 2049

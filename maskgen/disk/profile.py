@@ -36,7 +36,7 @@ _SLOPE_TOL = 1e-12
 
 @dataclass(frozen=True, eq=False)
 class Profile(TargetBase):
-    """Target ``psi(rho)`` interpolated through data points (PHYSICS.md section 4).
+    """Target ``psi(rho)`` interpolated through data points (docs/physics.md §4.3).
 
     Parameters
     ----------

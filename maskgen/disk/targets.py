@@ -1,4 +1,4 @@
-"""Target surfaces of revolution ``psi(rho)`` for the azimuthal disk (PHYSICS.md section 4).
+"""Target surfaces of revolution ``psi(rho)`` for the azimuthal disk (docs/physics.md §4.4).
 
 Each target is a frozen dataclass with parameters in mm and the vectorised functions
 ``psi(rho)`` (mm), ``dpsi(rho)`` and ``dz(rho) = sqrt(1 - psi'**2)``; ``rho_limit`` is
@@ -60,7 +60,7 @@ def _cos_from_sin(s: float) -> float:
 
 @dataclass(frozen=True)
 class UniformCone(TargetBase):
-    """Cone ``psi = rho sin(alpha)`` on a closed disk (PHYSICS.md section 4, Fig. 5a).
+    """Cone ``psi = rho sin(alpha)`` on a closed disk (docs/physics.md §4.4, Fig. 5a).
 
     Give exactly one of ``lam_par`` and ``sin_alpha``.  A uniform stimulus ``lam_par``
     makes the cone ``sin(alpha) = lam_par / lam_perp = lam_par**(1 + nu)``.
@@ -186,7 +186,7 @@ class TruncatedCone(TargetBase):
 
 @dataclass(frozen=True)
 class Cylinder(TargetBase):
-    """Cylinder ``psi = R_i`` on an annulus (paper eqs 11-12, corrected in PHYSICS.md).
+    """Cylinder ``psi = R_i`` on an annulus (paper eqs 11-12, corrected in docs/physics.md §4.4).
 
     Parameters
     ----------

@@ -1,7 +1,7 @@
 """Pattern library: pure functions returning a :class:`maskgen.layout.Layout`.
 
 Every lit/dark interface is snapped to the compatible angle of the material the
-pattern is built for (PHYSICS.md sections 2-3); the director is along x.
+pattern is built for (docs/physics.md §2-3); the director is along x.
 """
 from maskgen.patterns.bistrip import bistrip
 from maskgen.patterns.cone import anticone, array, cone

@@ -1,4 +1,4 @@
-"""Bi-strip: a strip lit on one side of a join across the director (PHYSICS.md sec. 3).
+"""Bi-strip: a strip lit on one side of a join across the director (docs/physics.md §3.5).
 
 The strip runs along the director (x), ``width`` (along x) by ``height`` (across,
 along y) mm, centred at the origin; the join crosses it along y at x = 0 and the side

@@ -1,4 +1,4 @@
-"""Cone, anti-cone and tessellated cone arrays (PHYSICS.md section 3).
+"""Cone, anti-cone and tessellated cone arrays (docs/physics.md §3.1, §3.4).
 
 One cell of half-widths (hx, hy) centred at c is cut by four rays from c at
 +-theta and pi +- theta to the director (x).  ``gamma = tan(theta)``::
@@ -160,7 +160,7 @@ def anticone(*, lam_par: float = 0.9, nu: float = 0.5, size: float = 20.0,
 def array(*, lam_par: float = 0.9, nu: float = 0.5, size: float = 40.0,
           width: float | None = None, height: float | None = None,
           nx: int = 2, ny: int = 2) -> Layout:
-    """``nx`` x ``ny`` tessellation of cone cells over the sheet (PHYSICS.md section 3).
+    """``nx`` x ``ny`` tessellation of cone cells over the sheet (docs/physics.md §3.4).
 
     Cone tips (deficit Omega) sit at cell centres, anti-cone tips (surplus Omega/2)
     where the +-theta lines kink on interior cell borders.  ``size``/``width``/

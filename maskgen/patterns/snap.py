@@ -1,4 +1,4 @@
-"""Snap any interface curve to the nearest compatible zig-zag (PHYSICS.md section 3).
+"""Snap any interface curve to the nearest compatible zig-zag (docs/physics.md §3.6).
 
 Stations are placed along the user's polyline (its sharp corners kept, the rest cut
 into pieces no longer than ``tooth`` mm).  Between consecutive stations P -> T the

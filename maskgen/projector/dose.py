@@ -1,7 +1,7 @@
 """Dose physics per projector mode, and the dose check every run makes.
 
 How a device turns a level into light depends on the mode it is driven in
-(docs/dose.md; TI DLPU018 and DEVICES.md):
+(docs/dose.md; TI DLPU018 and docs/devices.md):
 
 * **video** -- grey frames through the video input of a projector.  The controller
   applies a gamma-like curve; the grey -> intensity table measured through the video

@@ -1,4 +1,4 @@
-"""Discrete Koiter-type shell energy with analytic gradient and Hessian (PHYSICS.md s. 5).
+"""Discrete Koiter-type shell energy with analytic gradient and Hessian (docs/physics.md §5).
 
 Per unit target area, with the metric strain ``M = abar^-1 a - I``::
 
@@ -13,7 +13,7 @@ linear elasticity, ``W = (t/2) [lambda_2D (tr eps)^2 + 2 mu tr eps^2]`` plus its
 ``beta = E / (2 (1 + nu))``.  An incompressible sheet (nu = 1/2, E = 3 mu) gives
 **alpha = 2 mu, beta = mu**: the defaults ``alpha=2.0, beta=1.0`` measure energies in
 units of the 3D shear modulus ``mu`` times mm^3 (mu * mm^3; with mu in MPa that is mJ).
-This is 1/4 of MorphoShell's stretching term (RELAXER-NOTES.md).  A cylinder of
+This is 1/4 of MorphoShell's stretching term (docs/physics.md §5.1).  A cylinder of
 radius r has bending energy density ``(t^3/24)(alpha + 2 beta)/r^2``.
 
 Discretisation.  Positions are per vertex (no extra unknowns).  Stretching is exact

@@ -2,14 +2,14 @@
 
 A flat patch whose director makes angle ``phi`` with the x axis and which stretches by
 ``lam_par`` along it and ``lam_perp = lam_par**(-nu)`` across it wants the metric
-(PHYSICS.md section 1)::
+(docs/physics.md §1)::
 
     a_bar = Q(phi) diag(lam_par^2, lam_perp^2) Q(phi)^T,    Q(phi) = [[cos, -sin],
                                                                       [sin,  cos]]
 
-- on/off designs (PHYSICS.md section 3): lit faces take the layout's material and
+- on/off designs (docs/physics.md §3): lit faces take the layout's material and
   uniform director, dark faces keep ``a_bar = I``;
-- grey-scale azimuthal disks (PHYSICS.md section 4, paper eqs 2-8): the director runs
+- grey-scale azimuthal disks (docs/physics.md §4, paper eqs 2-8): the director runs
   along circles about the origin, ``phi = atan2(y, x) + pi/2``, and ``lam_par`` is a
   function of the reference radius R.
 
@@ -93,7 +93,7 @@ def _check_mesh(mesh: object) -> Mesh:
 
 
 def onoff_metric(mesh: Mesh, layout: Layout, thickness: float | np.ndarray) -> MetricField:
-    """Target metric of an on/off layout (PHYSICS.md sections 1 and 3).
+    """Target metric of an on/off layout (docs/physics.md §1 and §3).
 
     A face is lit when its centroid lies in ``layout.lit``; lit faces get
     ``Q diag(lam_par^2, lam_perp^2) Q^T`` with the layout's material and
@@ -160,7 +160,7 @@ def _evaluate(lam_par_of_R: Callable, radius: np.ndarray) -> np.ndarray:
 def azimuthal_metric(mesh: Mesh, lam_par_of_R: Callable[[np.ndarray], np.ndarray],
                      nu: float, thickness: float | np.ndarray, *,
                      quadrature: Quadrature | str = Quadrature.CENTROID) -> MetricField:
-    """Target metric of a grey-scale azimuthal design (PHYSICS.md section 4).
+    """Target metric of a grey-scale azimuthal design (docs/physics.md §4).
 
     ``a_bar = Q(phi) diag(lam^2, lam^(-2 nu)) Q(phi)^T`` with ``phi`` the polar angle of
     the face centroid plus pi/2 (director along the circle), and ``lam`` the stretch

@@ -13,8 +13,8 @@ then backtracks along ``p`` (Armijo).  ``H`` is, by policy:
   convergence near the minimum.
 
 The default ``HessianPolicy.SWITCH`` uses the projection first and the true Hessian
-once the projected Newton decrement is small, which RELAXER-NOTES.md measured ~5x
-faster than always projecting.  Six DOFs are pinned to remove rigid motions (one
+once the projected Newton decrement is small, measured ~5x faster than always
+projecting on a reference code (docs/physics.md §5.3).  Six DOFs are pinned (one
 vertex fully, a second in two coordinates, a third in one, far apart), which adds no
 force at equilibrium; a seeded out-of-plane perturbation breaks the flat symmetry.
 """

@@ -76,7 +76,7 @@ class MetricField:
     ----------
     abar : (F, 2, 2) float64
         Cartesian target metric ``a_bar`` of each face in reference coordinates
-        (PHYSICS.md section 1: ``Q diag(lam_par^2, lam_perp^2) Q^T`` lit, identity dark).
+        (docs/physics.md §1: ``Q diag(lam_par^2, lam_perp^2) Q^T`` lit, identity dark).
     thickness : (F,) float64
         Sheet thickness per face, mm.
     """

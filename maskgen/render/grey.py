@@ -1,4 +1,4 @@
-"""Grey-scale intensity maps of azimuthal disk designs, at true size (PHYSICS.md sec. 4, 6).
+"""Grey-scale intensity maps of azimuthal disk designs, at true size (docs/physics.md §4, §6).
 
 The chain runs on a fine 1D radial grid, not per pixel: ``lambda_par(R)`` from the
 design -> intensity (mW/cm^2) through the material calibration -> grey level through

@@ -1,4 +1,4 @@
-"""Closed forms (eqs 9-14, PHYSICS.md section 4) checked against mpmath and quadrature."""
+"""Closed forms (eqs 9-14, docs/physics.md §4.4) checked against mpmath and quadrature."""
 import math
 
 import mpmath
@@ -104,7 +104,7 @@ def test_truncated_cone_printed_formula_agrees_and_stable_form_survives_small_al
 
 
 def test_cylinder_corrects_printed_eq11():
-    """PHYSICS.md: R = (R_i^1.5 + 1.5 sqrt(R_i) rho)^(2/3); printed eq. 11 is not even R(0) = R_i."""
+    """docs/physics.md §4.4: R = (R_i^1.5 + 1.5 sqrt(R_i) rho)^(2/3); printed eq. 11 is not even R(0) = R_i."""
     ri, rho = 2.0, np.array([0.0, 1.0, 5.0])
     expected = (ri ** 1.5 + 1.5 * math.sqrt(ri) * rho) ** (2 / 3)
     assert rel(cf.cylinder_R(rho, ri), expected) < 1e-15

@@ -1,4 +1,4 @@
-"""Newton relaxation: the uniform azimuthal disk becomes the predicted cone (PHYSICS.md s. 4)."""
+"""Newton relaxation: the uniform azimuthal disk becomes the predicted cone (docs/physics.md §4.2)."""
 import math
 
 import numpy as np

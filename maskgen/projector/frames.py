@@ -20,6 +20,11 @@ The stages, in this order, each logged (``Frame.log``) for the manifest:
    at any depth, or Floyd-Steinberg error diffusion to 1 bit.
 5. device packing happens later (:mod:`maskgen.projector.bitplanes`).
 
+The stages run on the window of mirrors around the design's sheet
+(:class:`~maskgen.projector.pixels.GridWindow`, :data:`WINDOW_MARGIN_PX` of dark mirrors
+around it), not on the whole field: a design usually lights a small part of it.  The
+frame is embedded in the full grid at the end (:func:`in_window`).
+
 Tolerance (tested): for undithered 8-bit frames the delivered intensity, warped back
 to the sample plane, reproduces the design within 1 % of the usable maximum at
 points at least 2 px from an edge (half a grey level through a gamma-2.2 response is
@@ -367,14 +372,14 @@ def in_window(warped: Warped, grid: ProjectorGrid, homography: Homography,
         full = warped.window.full
         warped = warped.widened(GridWindow(full, warped.window.row0, full.height_px, 0, full.width_px))
     if progress is not None:
-        progress("levels", 0, 1)
+        progress("levels and checks", 0, 1)
     local_grid, local_h, local_flat = warped.local(grid, flat)
     frame = _embedded(render(warped, local_grid, local_h, local_flat), warped.window)
     if frame is None:
         whole = warped.widened(grid.whole())
         frame = render(whole, grid, homography, flat)
     if progress is not None:
-        progress("levels", 1, 1)
+        progress("levels and checks", 1, 1)
     return frame
 
 

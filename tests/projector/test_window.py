@@ -157,7 +157,8 @@ def test_progress_reports_stages_and_can_abort():
     render_frame(design, grid, h, LinearResponse(1.0), progress=lambda *a: calls.append(a))
     means = [c for c in calls if c[0] == "grey means"]
     assert means and means[-1][1] == means[-1][2] > 0
-    assert [c for c in calls if c[0] == "levels"] == [("levels", 0, 1), ("levels", 1, 1)]
+    assert [c for c in calls if c[0] != "grey means"] == [("levels and checks", 0, 1),
+                                                          ("levels and checks", 1, 1)]
 
     def stop(stage, done, total):
         raise KeyboardInterrupt

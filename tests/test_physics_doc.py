@@ -15,7 +15,7 @@ from maskgen.material import Material
 ROOT = Path(__file__).resolve().parents[1]
 PHYSICS = ROOT / "docs" / "physics.md"
 #: Documents that live outside the repository (a user's checkout does not have them).
-OUTSIDE = re.compile(r"PHYSICS\.md|\.\./shared|RELAXER-NOTES\.md|DEVICES\.md|ARCHITECTURE\.md")
+OUTSIDE = re.compile(r"PHYSICS\.md|\.\./shared|RELAXER-NOTES\.md|DEVICES\.md|ARCHITECTURE\.md|STYLE\.md")
 SECTION = re.compile(r"§(\d+(?:\.\d+)?)(?:\s*[-–]\s*(\d+(?:\.\d+)?))?")
 
 

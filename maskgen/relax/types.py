@@ -1,6 +1,6 @@
 """Value objects shared by the relaxer's stages: mesher -> metric -> energy -> solver.
 
-The relaxer knows meshes and metrics, not masks or devices (STYLE.md rule 2).
+The relaxer knows meshes and metrics, not masks or devices: dependencies point one way.
 """
 from __future__ import annotations
 

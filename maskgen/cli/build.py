@@ -19,7 +19,7 @@ else:  # pragma: no cover
 
 OUTPUT_TABLE_KEYS = set(OUTPUT_KEYS) | {"formats", "name", "report"}
 DISK_OUTPUT_TABLE_KEYS = set(DISK_OUTPUT_KEYS) | {"name", "report", "plot"}
-FORMATS = ("svg", "png", "dxf", "gds")
+FORMATS = ("svg", "png", "dxf", "gds", "html")
 
 
 def parse_set(items: tuple[str, ...]) -> dict:

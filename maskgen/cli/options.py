@@ -46,7 +46,7 @@ sheet_options = _stack(
 output_options = _stack(
     click.option("--out", "outs", multiple=True, type=click.Path(dir_okay=True),
                  help="Output file (repeatable); the format comes from the extension: "
-                      ".svg .png .dxf .gds. [default: output/<pattern>.svg]"),
+                      ".svg .png .dxf .gds, or .html for the design report. [default: output/<pattern>.svg]"),
     click.option("--tone", type=click.Choice([t.value for t in Tone]), default=None,
                  help="lit-clear: lit regions transmit, the rest of the sheet is opaque; "
                       "lit-opaque: lit regions drawn opaque (for a negative process). "

@@ -37,8 +37,15 @@ __all__ = [
     "report_bytes", "report_dict", "svg_bytes",
 ]
 
+
+def _html_bytes(layout: Layout, options: RenderOptions, provenance: Mapping[str, Any]) -> bytes:
+    from maskgen.report.design import layout_html  # imported on use: the report loads the relaxer
+
+    return layout_html(layout, options, provenance)
+
+
 _WRITERS = {OutputFormat.SVG: svg_bytes, OutputFormat.PNG: png_bytes,
-            OutputFormat.DXF: dxf_bytes, OutputFormat.GDS: gds_bytes}
+            OutputFormat.DXF: dxf_bytes, OutputFormat.GDS: gds_bytes, OutputFormat.HTML: _html_bytes}
 
 
 def provenance(layout: Layout, **extra: Any) -> dict:
@@ -79,6 +86,9 @@ def read_layout(path: str | os.PathLike) -> tuple[Polygon, MultiPolygon, dict]:
         return read_dxf(path)
     if fmt is OutputFormat.GDS:
         return read_gds(path)
+    if fmt is OutputFormat.HTML:
+        raise FileFormatError(f"{os.fspath(path)}: an HTML design report is not read back as "
+                              "geometry; read an SVG, DXF or GDS file")
     raise FileFormatError(f"{os.fspath(path)}: PNG masks are raster images; read an SVG, "
                           "DXF or GDS file for geometry")
 

@@ -51,7 +51,7 @@ class PngMode(str, Enum):
 
 
 _EXTENSIONS = {".svg": "SVG", ".png": "PNG", ".dxf": "DXF",
-               ".gds": "GDS", ".gds2": "GDS", ".gdsii": "GDS"}
+               ".gds": "GDS", ".gds2": "GDS", ".gdsii": "GDS", ".html": "HTML"}
 
 
 class OutputFormat(str, Enum):
@@ -61,6 +61,7 @@ class OutputFormat(str, Enum):
     PNG = "png"
     DXF = "dxf"
     GDS = "gds"
+    HTML = "html"  # the design report (maskgen.report), not a mask
 
     @classmethod
     def from_path(cls, path: str | os.PathLike) -> "OutputFormat":
@@ -69,7 +70,7 @@ class OutputFormat(str, Enum):
         Raises
         ------
         RenderError
-            If the extension is not one of ``.svg .png .dxf .gds .gds2 .gdsii``.
+            If the extension is not one of ``.svg .png .dxf .gds .gds2 .gdsii .html``.
         """
         suffix = Path(path).suffix.lower()
         try:

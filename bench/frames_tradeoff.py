@@ -1,7 +1,14 @@
 """Projector frames: registration accuracy vs photo noise/blur, render time vs resolution,
-flat-field residual vs smoothing (not collected by pytest).
+flat-field residual vs smoothing, and speed/memory of ``maskgen frames`` against a baseline
+revision (not collected by pytest).
 
 Run:  python bench/frames_tradeoff.py      (appends a dated section to bench/RESULTS.md)
+      python bench/frames_tradeoff.py --sections speed [--old-rev e0c9e07] [--new-rev HEAD]
+
+The speed section exports both revisions with ``git archive`` into a temporary folder and
+runs every case in a fresh process per revision (bench/_frames_case.py, PYTHONPATH on the
+export): the same command line, inputs made once by the old revision, best of
+``--repeat`` runs for time, the peak resident memory of that run.
 
 The synthetic rig is the tests' (tests/projector/conftest.py): a known perspective
 homography sample mm -> projector px and mm -> camera px, photos rendered with 3 x 3
@@ -9,9 +16,14 @@ supersampling, Gaussian blur and Gaussian noise.
 """
 from __future__ import annotations
 
+import argparse
 import datetime
+import json
+import os
 import platform
+import subprocess
 import sys
+import tempfile
 import time
 import tracemalloc
 from pathlib import Path
@@ -130,6 +142,116 @@ def flat_rows():
     return rows
 
 
+#: The old-vs-new cases: (name, ``maskgen frames`` arguments; CONE, CAP, SEQUENCE are inputs,
+#: ``NEW:`` marks an option only the new revision has).
+SPEED_CASES = (
+    ("1080p on/off, lcr6500 (8 bit-planes)", ["CONE", "--device", "lcr6500", "--exposure", "60"]),
+    ("1080p on/off, generic-1080p (video)", ["CONE", "--device", "generic-1080p", "--exposure", "60"]),
+    ("4K on/off, generic-4k", ["CONE", "--device", "generic-4k", "--exposure", "60"]),
+    ("4K grey sphere cap, generic-4k", ["CAP", "--device", "generic-4k", "--exposure", "1200"]),
+    ("  supersample 1", ["CAP", "--device", "generic-4k", "--exposure", "1200", "--supersample", "1"]),
+    ("  supersample 6", ["CAP", "--device", "generic-4k", "--exposure", "1200", "--supersample", "6"]),
+    ("lcr4500 diamond grey sphere cap", ["CAP", "--device", "lcr4500", "--exposure", "1200"]),
+    ("lcr6500 grey cap, 4 bit-planes ordered", ["CAP", "--device", "lcr6500", "--exposure", "1200",
+                                                "--bits", "4", "--dither", "ordered"]),
+    ("lcr6500 grey cap, 1-bit ordered", ["CAP", "--device", "lcr6500", "--exposure", "1200",
+                                         "--mode", "dither"]),
+    ("lcr6500 grey cap, 1-bit diffusion", ["CAP", "--device", "lcr6500", "--exposure", "1200",
+                                           "--mode", "dither", "--dither", "diffusion",
+                                           "NEW:--allow-dose-error"]),
+    ("4K three-shape sequence, generic-4k", ["SEQUENCE", "--device", "generic-4k", "--mode", "grey"]),
+)
+
+
+def _export(rev: str, into: Path) -> Path:
+    """``git archive`` of ``rev`` unpacked into ``into`` (no worktree, nothing in .git)."""
+    into.mkdir(parents=True)
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev], check=True,
+                             capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(into)], input=archive, check=True)
+    return into
+
+
+def _run_case(tree: Path, args: list[str], work: Path) -> dict:
+    work.mkdir(parents=True, exist_ok=True)
+    result = work / "result.json"
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    proc = subprocess.run([sys.executable, str(ROOT / "bench" / "_frames_case.py"), str(result),
+                           *args, "--out", str(work / "out"), "--force"], cwd=work, env=env,
+                          capture_output=True, text=True)
+    if not result.exists():
+        return {"exit": proc.returncode, "error": (proc.stderr.strip().splitlines() or ["?"])[-1]}
+    out = json.loads(result.read_text())
+    if out["exit"] != 0:
+        out["error"] = (proc.stderr.strip().splitlines() or ["?"])[-1]
+        return out
+    manifest = json.loads((work / "out" / "manifest.json").read_text())
+    out["checks"] = [s["checks"] for s in manifest["steps"]]
+    out["frames"] = [str(work / "out" / f["file"]) for f in manifest["frames"]]
+    return out
+
+
+def _checks_text(checks: list[dict]) -> str:
+    """``lit area / power error, round-trip max (% of usable max)`` per step."""
+    parts = []
+    for c in checks:
+        err = (c.get("lit_area") or c["power"])["relative_error"]
+        rt = c["roundtrip"]["max_relative_error"]
+        parts.append(f"{err:+.1e} / {'-' if rt is None else f'{100 * rt:.3f}'}")
+    return "; ".join(parts)
+
+
+def _frames_compare(old: list[str], new: list[str]) -> str:
+    from PIL import Image
+
+    if len(old) != len(new):
+        return f"{len(old)} vs {len(new)} images"
+    differ, worst = 0, 0
+    for a, b in zip(old, new):
+        x, y = (np.asarray(Image.open(f)).astype(np.int32) for f in (a, b))
+        if x.shape != y.shape:
+            return "image sizes differ"
+        d = np.abs(x - y)
+        differ += int(np.count_nonzero(d.reshape(d.shape[0], d.shape[1], -1).any(axis=-1)))
+        worst = max(worst, int(d.max()))
+    return "identical" if differ == 0 else f"{differ} px differ (max {worst})"
+
+
+def speed_rows(old_rev: str, new_rev: str, repeat: int):
+    """Both revisions on every case; ``(rows, notes)``."""
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="frames-bench-") as tmp:
+        tmp = Path(tmp)
+        trees = {"old": _export(old_rev, tmp / "old"), "new": _export(new_rev, tmp / "new")}
+        inputs = tmp / "inputs"
+        inputs.mkdir()
+        subprocess.run([sys.executable, "-m", "maskgen", "disk", "sphere", "--radius", "10",
+                        "--curvature-radius", "12", "--calibration", "demo", "--out",
+                        str(inputs / "cap.png"), "--report"], check=True, capture_output=True,
+                       env={**os.environ, "PYTHONPATH": str(trees["old"])})
+        names = {"CONE": str(trees["old"] / "templates" / "cone.toml"), "CAP": str(inputs / "cap.png"),
+                 "SEQUENCE": str(trees["old"] / "templates" / "sequences" / "three-shapes.toml")}
+        for i, (name, args) in enumerate(SPEED_CASES):
+            best = {}
+            for which, tree in trees.items():
+                argv = ["frames", *[names.get(a, a) for a in args if not a.startswith("NEW:")],
+                        *[a[4:] for a in args if a.startswith("NEW:") and which == "new"]]
+                runs = [_run_case(tree, argv, tmp / f"case{i}" / f"{which}{r}") for r in range(repeat)]
+                ok = [r for r in runs if r["exit"] == 0]
+                best[which] = min(ok, key=lambda r: r["render_s"] + r["pack_s"]) if ok else runs[0]
+            o, n = best["old"], best["new"]
+            if o["exit"] or n["exit"]:
+                rows.append((name, *(["-"] * 7), f"old: {o.get('error', 'ok')}; new: {n.get('error', 'ok')}"))
+                continue
+            to, tn = o["render_s"] + o["pack_s"], n["render_s"] + n["pack_s"]
+            rows.append((name, f"{to:.2f}", f"{tn:.2f}", f"{to / tn:.1f}", f"{o['peak_rss_mb']:.0f}",
+                         f"{n['peak_rss_mb']:.0f}",
+                         f"{o['rss_at_first_frame_mb']:.0f} / {n['rss_at_first_frame_mb']:.0f}",
+                         f"{_checks_text(o['checks'])} -> {_checks_text(n['checks'])}",
+                         _frames_compare(o["frames"], n["frames"])))
+    return rows
+
+
 def table(head, rows):
     cols = len(head)
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * cols]
@@ -138,32 +260,79 @@ def table(head, rows):
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sections", default="registration,render,supersample,flat,speed",
+                        help="comma-separated: registration, render, supersample, flat, speed")
+    parser.add_argument("--old-rev", default="e0c9e07", help="baseline revision for 'speed'")
+    parser.add_argument("--new-rev", default="HEAD", help="revision measured against it")
+    parser.add_argument("--repeat", type=int, default=2, help="runs per case and revision (best time)")
+    parser.add_argument("--dry-run", action="store_true", help="print only; do not append to RESULTS.md")
+    opts = parser.parse_args()
+    sections = set(opts.sections.split(","))
+    command = "python bench/frames_tradeoff.py" + ("" if len(sections) == 5 else
+                                                   f" --sections {opts.sections}")
+    if "speed" in sections and (opts.old_rev, opts.new_rev, opts.repeat) != ("e0c9e07", "HEAD", 2):
+        command += f" --old-rev {opts.old_rev} --new-rev {opts.new_rev} --repeat {opts.repeat}"
+    revs = {r: subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", r], check=True,
+                              capture_output=True, text=True).stdout.strip()
+            for r in (opts.old_rev, opts.new_rev)}
     text = (f"\n## frames_tradeoff ({datetime.date.today()}, {platform.machine()}, "
-            f"{platform.platform()}, python {platform.python_version()})\n"
-            "Synthetic rig of tests/projector/conftest.py (perspective homographies, 640 x 480 camera, "
-            "9x6 boards; printed target 2.5 mm squares).\n\n"
-            "Registration vs photo noise (fraction of full scale) and blur (camera px): RMS "
-            "reprojection error reported by the fit, and the true error (max over the board area "
-            "of |H_fit - H_true|), projector px.\n\n"
-            + table(("layout", "noise", "blur px", "rms px", "rms um", "true max px", "time s"),
-                    registration_rows())
-            + "\n\nRender time vs device resolution (profile scale; design 80 % of the short side; "
-              "demo calibration, 8 bit, supersample 3): lit-area (on/off) or power (grey) error, "
-              "round-trip max error (% of usable max), time, traced peak memory.\n\n"
-            + table(("device", "native", "layout", "design", "area/power err", "round trip %",
-                     "time s", "peak MiB"), render_rows())
-            + "\n\nGrey-scale supersampling on the LightCrafter 4500 (10 mm disk): max per-mirror "
-              "intensity difference from 8 x 8 points before quantisation, and the round-trip max "
-              "after 8-bit quantisation (% of usable max), time.\n\n"
-            + table(("points per side", "vs 8x8 %", "round trip %", "time s"), supersample_rows())
-            + "\n\nFlat-field correction of a 35 % vignette vs smoothing sigma (projector px), over "
-              "the central 60 % of the field: max non-uniformity before and after (%), usable "
-              "fraction of full scale (%).\n\n"
-            + table(("photo noise", "sigma px", "before %", "after %", "usable %"), flat_rows())
-            + "\n")
+            f"{os.cpu_count()} cores, python {platform.python_version()})\n"
+            f"Command: `{command}`\n\n")
+    if sections & {"registration", "render", "supersample", "flat"}:
+        text += ("Synthetic rig of tests/projector/conftest.py (perspective homographies, 640 x 480 "
+                 "camera, 9x6 boards; printed target 2.5 mm squares).\n\n")
+    if "registration" in sections:
+        text += ("Registration vs photo noise (fraction of full scale) and blur (camera px): RMS "
+                 "reprojection error reported by the fit, and the true error (max over the board area "
+                 "of |H_fit - H_true|), projector px.\n\n"
+                 + table(("layout", "noise", "blur px", "rms px", "rms um", "true max px", "time s"),
+                         registration_rows()) + "\n\n")
+    if "render" in sections:
+        text += ("Render time vs device resolution (profile scale; design 80 % of the short side; "
+                 "demo calibration, 8 bit, supersample 3): lit-area (on/off) or power (grey) error, "
+                 "round-trip max error (% of usable max), time, traced peak memory.\n\n"
+                 + table(("device", "native", "layout", "design", "area/power err", "round trip %",
+                          "time s", "peak MiB"), render_rows()) + "\n\n")
+    if "supersample" in sections:
+        text += ("Grey-scale supersampling on the LightCrafter 4500 (10 mm disk): max per-mirror "
+                 "intensity difference from 8 x 8 points before quantisation, and the round-trip max "
+                 "after 8-bit quantisation (% of usable max), time.\n\n"
+                 + table(("points per side", "vs 8x8 %", "round trip %", "time s"), supersample_rows())
+                 + "\n\n")
+    if "flat" in sections:
+        text += ("Flat-field correction of a 35 % vignette vs smoothing sigma (projector px), over "
+                 "the central 60 % of the field: max non-uniformity before and after (%), usable "
+                 "fraction of full scale (%).\n\n"
+                 + table(("photo noise", "sigma px", "before %", "after %", "usable %"), flat_rows())
+                 + "\n\n")
+    if "speed" in sections:
+        load0 = os.getloadavg()[0]
+        text += (f"`maskgen frames` speed and memory, old = {revs[opts.old_rev]} vs new = "
+                 f"{revs[opts.new_rev]}, in the same run (`git archive` of each; a fresh process "
+                 f"per case and revision, best of {opts.repeat}). Inputs: templates/cone.toml "
+                 "(on/off, no calibration: linear in both), the sphere cap of `maskgen disk sphere "
+                 "--radius 10 --curvature-radius 12 --calibration demo --report` (grey, demo "
+                 "calibration), templates/sequences/three-shapes.toml. s = rendering "
+                 "(prepare_step: warp, levels, checks) + PNG packing, without Python start-up, "
+                 "imports, design loading and file writes; MB = the process's peak resident "
+                 "memory (ru_maxrss), imports included; 'MB at 1st frame' = each process's "
+                 "peak before its first frame (imports, design, device), old / new. Checks per "
+                 "step: lit-area "
+                 "or power relative error / round-trip max (% of usable max), old -> new. DMD "
+                 "pattern modes (lcr4500, lcr6500) changed dose physics between the two "
+                 "revisions (linear in on-time, issue 8 item 1), so their grey levels differ by "
+                 "design; video devices and on/off frames without calibration keep the same "
+                 "physics.\n\n"
+                 + table(("case", "old s", "new s", "x faster", "old MB", "new MB",
+                          "MB at 1st frame", "checks old -> new", "frames old vs new"),
+                         speed_rows(opts.old_rev, opts.new_rev, opts.repeat))
+                 + f"\n\nLoad average (1 min) at the start and end of this section: {load0:.2f}, "
+                   f"{os.getloadavg()[0]:.2f}.\n")
     print(text)
-    with open(Path(__file__).with_name("RESULTS.md"), "a") as fh:
-        fh.write(text)
+    if not opts.dry_run:
+        with open(Path(__file__).with_name("RESULTS.md"), "a") as fh:
+            fh.write(text)
 
 
 if __name__ == "__main__":

@@ -108,8 +108,9 @@ def run_disk(values: dict, outs: list[Path], output_values: dict, *, report: str
     v = {**DISK_KEYS, **{k: x for k, x in values.items() if x is not None}}
     o = {**DISK_OUTPUT_KEYS, **{k: x for k, x in output_values.items() if x is not None}}
     for p in outs:
-        if p.suffix.lower() != ".png":
-            raise click.UsageError(f"--out {p}: grey-scale maps are written as .png")
+        if p.suffix.lower() not in (".png", ".html"):
+            raise click.UsageError(f"--out {p}: grey-scale maps are written as .png (or .html, "
+                                   "the design report)")
     rep = None if report is None else (outs[0].with_suffix(".json") if report == "auto" else Path(report))
     plot_path = None if plot is None else (outs[0].with_name(outs[0].stem + "-plot.png")
                                            if plot == "auto" else Path(plot))
@@ -132,6 +133,10 @@ def run_disk(values: dict, outs: list[Path], output_values: dict, *, report: str
     prov = {"maskgen_version": __version__, "command": command, "target": d.describe(),
             "calibration": {"source": cal_source, "sha256": cal_sha}, "warnings": warnings}
     blob = grey_png_bytes(grey_map, options, prov)
+    if any(p.suffix.lower() == ".html" for p in outs):
+        from maskgen.report.design import disk_html
+
+        page = disk_html(d, grey_map, calibration, options, prov, warnings)
     describe = d.describe()
     click.echo(f"disk {v['target']}: R_sheet={d.radius:g} mm hole={d.hole:g} mm nu={d.nu:g}  "
                f"lambda_par in [{d.lambda_required_min:.5f}, {d.lambda_required_max:.5f}] "
@@ -146,6 +151,10 @@ def run_disk(values: dict, outs: list[Path], output_values: dict, *, report: str
     for w in warnings:
         click.echo(f"  warning: {w}")
     for p in outs:
+        if p.suffix.lower() == ".html":
+            atomic_write(p, page, force=force)
+            click.echo(f"wrote {p} (design report)")
+            continue
         atomic_write(p, blob, force=force)
         click.echo(f"wrote {p} ({grey_map.pixels.shape[1]} x {grey_map.pixels.shape[0]} px, "
                    f"{options.dpi:g} dpi)")
@@ -224,7 +233,7 @@ Example:
               help="Calibration JSON from 'maskgen calibrate', or 'demo'.")
 @click.option("--clip/--no-clip", default=None, help="Clip lambda_par to what can be delivered (warns).")
 @click.option("--out", "outs", multiple=True, type=click.Path(dir_okay=False),
-              help="Output PNG (repeatable). [default: output/disk-<target>.png]")
+              help="Output PNG, or .html for the design report (repeatable). [default: output/disk-<target>.png]")
 @click.option("--dpi", type=float, default=None, help="Resolution, dots per inch. [default: 1200]")
 @click.option("--bits", type=click.Choice(["8", "16"]), default=None, help="Grey depth. [default: 8]")
 @click.option("--dither", type=click.Choice(["none", "ordered", "diffusion"]), default=None,

@@ -16,7 +16,7 @@ import numpy as np
 from maskgen.errors import MaskgenError, TemplateError
 from maskgen.fileio import atomic_write, check_writable
 
-FORMATS = (".obj", ".ply", ".png")
+FORMATS = (".obj", ".ply", ".png", ".html")
 
 
 def _scene_values(args: tuple[str, ...]):
@@ -150,9 +150,13 @@ def relax(thickness, quality, mesh_size, tol, max_iter, model, seed, outs, repor
     res = pv.result
     if res is not None:
         click.echo(f"  {res.status.value}: {res.message}", err=True)
-        answered = f"shell relaxation (stretch + bend) started from the {sc.start_name} isometry"
+        seed_text = ("flat sheet" if sc.seed_name == "flat" else sc.seed_name
+                     if "isometry" in sc.seed_name else f"{sc.seed_name} isometry")
+        answered = (f"shell relaxation (stretch + bend) started from the {seed_text}"
+                    + (", smoothed" if sc.start is not None else ""))
     else:
-        answered = f"exact isometry ({sc.seed_name}), no relaxation"
+        answered = (f"exact {sc.seed_name}" if "isometry" in sc.seed_name
+                    else f"exact isometry ({sc.seed_name})") + ", no relaxation"
     measured = measure(pv)
     gauss = gauss_curvature(pv.x, sc.mesh.faces)
     header = f"maskgen {__version__} relax {' '.join(scene)}\nmodel: {answered}"
@@ -162,6 +166,14 @@ def relax(thickness, quality, mesh_size, tol, max_iter, model, seed, outs, repor
             blob = obj_bytes(pv.x, sc.mesh, header)
         elif suffix == ".ply":
             blob = ply_bytes(pv.x, sc.mesh, gauss, pv.energy_density, header)
+        elif suffix == ".html":
+            from maskgen.report.design import relax_html
+
+            blob = relax_html(pv, measured, name=name, model=answered,
+                              command=f"maskgen relax {' '.join(scene)}", warnings=warnings,
+                              parameters={"scene": list(scene), "thickness_mm": t, "quality": quality,
+                                          "element_size_mm": size, "tolerance": tol,
+                                          "max_iter": max_iter, "model": model, "seed": seed})
         else:
             blob = shape_png(pv.x, sc.mesh.faces, gauss, title=f"{name}: {answered}")
         atomic_write(p, blob, force=force)

@@ -32,6 +32,7 @@ figcaption { color: var(--muted); font-size: .85rem; max-width: 46rem; }
           display: inline-block; vertical-align: top; }
 .scaled img { image-rendering: pixelated; display: block; }
 .scaled svg { display: block; }
+svg.scalebar { display: block; margin-top: .2rem; }
 .viewer { display: flex; gap: 1rem; align-items: stretch; flex-wrap: wrap; }
 #view3d { width: min(100%, 760px); height: 500px; border: 1px solid var(--rule); cursor: grab;
           touch-action: none; background: #fff; }

@@ -213,7 +213,8 @@ def disk_report(design, grey_map, calibration, *, bits: int, dpi: float,
         title=f"maskgen disk {design.kind}", kind="disk", summary=summary,
         pictures=[Picture(caption, width_mm, height_mm, png=_png(image))], shape=view,
         plots=disk_plots(design, grey_map, calibration, bits), warnings=list(warnings),
-        parameters=_plain(params), provenance=_plain(provenance))
+        parameters=_plain(params),
+        provenance=_plain({k: v for k, v in provenance.items() if k not in ("target", "warnings")}))
 
 
 def relax_figures(preview, measured: Mapping[str, Any]) -> tuple[list[Figure], list[Plot]]:
@@ -289,3 +290,29 @@ def relax_report(preview, measured: Mapping[str, Any], *, name: str, model: str,
         title=f"maskgen relax {name}", kind="relax", summary=summary, pictures=pictures,
         shape=shape, figures=figures, plots=plots, warnings=warns, parameters=_plain(parameters),
         provenance=_plain(provenance))
+
+
+def disk_html(design, grey_map, calibration, options, provenance: Mapping[str, Any],
+              warnings: Sequence[str] = ()) -> bytes:
+    """The report page of a grey-scale disk rendered with ``options`` (GreyOptions)."""
+    raster = {"dpi": options.dpi, "pixel_mm": options.pixel_mm, "bits": options.bits,
+              "dither": options.dither.value, "margin_mm": options.margin_mm, "mirror": options.mirror,
+              "radial_samples": options.radial_samples, "width_px": int(grey_map.pixels.shape[1]),
+              "height_px": int(grey_map.pixels.shape[0])}
+    report = disk_report(design, grey_map, calibration, bits=options.bits, dpi=options.dpi,
+                         provenance=provenance, warnings=warnings,
+                         parameters={"design": _plain(design.describe()), "raster": raster})
+    return html_bytes(report)
+
+
+def relax_html(preview, measured: Mapping[str, Any], *, name: str, model: str, command: str,
+               parameters: Mapping[str, Any], warnings: Sequence[str] = ()) -> bytes:
+    """The report page of a relaxed scene (``maskgen relax --out NAME.html``)."""
+    from datetime import datetime, timezone
+
+    from maskgen import __version__
+
+    provenance = {"maskgen_version": __version__, "command": command,
+                  "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+    return html_bytes(relax_report(preview, measured, name=name, model=model, provenance=provenance,
+                                   parameters=parameters, warnings=warnings))

@@ -165,14 +165,16 @@ def plot_svg(plot: Plot, *, uid: str = "plot", width: int = 440, height: int = 2
             out.append(f'<polyline points="{points}" fill="none" stroke="{colour}" stroke-width="1.8"{dash}/>')
     out.append("</g>")
     named = [(k, s) for k, s in enumerate(plot.series) if s.label]
+    box = 34 + 6.4 * max((len(s.label) for _, s in named), default=0)  # legend width, px
+    x_box = left + pw - 4 - box
     for row, (k, s) in enumerate(named if len(named) > 1 else []):
         colour = COLOURS[k % len(COLOURS)]
         y = top + 12 + 15 * row
         dash = ' stroke-dasharray="6 4"' if s.style == "dash" else ""
-        mark = (f'<circle cx="{left + pw - 128}" cy="{y - 4}" r="2.6" fill="{colour}"/>' if s.style == "dots" else
-                f'<line x1="{left + pw - 138}" y1="{y - 4}" x2="{left + pw - 118}" y2="{y - 4}" '
+        mark = (f'<circle cx="{x_box + 14:.1f}" cy="{y - 4}" r="2.6" fill="{colour}"/>' if s.style == "dots" else
+                f'<line x1="{x_box + 4:.1f}" y1="{y - 4}" x2="{x_box + 24:.1f}" y2="{y - 4}" '
                 f'stroke="{colour}" stroke-width="1.8"{dash}/>')
-        out.append(f'<rect x="{left + pw - 142}" y="{y - 12}" width="138" height="15" fill="#fff" opacity="0.8"/>')
-        out.append(mark + f'<text x="{left + pw - 112}" y="{y}">{escape(s.label)}</text>')
+        out.append(f'<rect x="{x_box:.1f}" y="{y - 12}" width="{box:.1f}" height="15" fill="#fff" opacity="0.85"/>')
+        out.append(mark + f'<text x="{x_box + 30:.1f}" y="{y}">{escape(s.label)}</text>')
     out.append("</svg>")
     return "".join(out)

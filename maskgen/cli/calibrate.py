@@ -6,7 +6,7 @@ from pathlib import Path
 import click
 
 from maskgen.errors import FileFormatError
-from maskgen.fileio import atomic_write, check_writable
+from maskgen.fileio import atomic_write, plan_outputs
 
 
 def _plot_path(plot: str | None, out: Path, suffix: str) -> Path | None:
@@ -70,8 +70,9 @@ def material(csv, out, plot, wavelength_nm, date, force, model, temperature_c, e
         raise FileFormatError(f"{csv}: no such file")
     out = Path(out)
     plot_path = _plot_path(plot, out, "material")
-    if plot_path:
-        check_writable(plot_path, force)
+    # --out may exist without --force (the other part is kept): only the plot must be free
+    plan_outputs([("--out", out), ("--plot", plot_path)], force=True, inputs=[csv])
+    plan_outputs([("--plot", plot_path)], force=force)
     fit = fit_material(read_material_csv(csv), model=model, wavelength_nm=wavelength_nm,
                        temperature_c=temperature_c, exposure_s=exposure_s, date=date, sample=sample)
     update_calibration(out, material=fit, force=force)
@@ -113,8 +114,9 @@ def projector(csv, out, plot, wavelength_nm, date, force, model, bits, measured_
         raise FileFormatError(f"{csv}: no such file")
     out = Path(out)
     plot_path = _plot_path(plot, out, "projector")
-    if plot_path:
-        check_writable(plot_path, force)
+    # --out may exist without --force (the other part is kept): only the plot must be free
+    plan_outputs([("--out", out), ("--plot", plot_path)], force=True, inputs=[csv])
+    plan_outputs([("--plot", plot_path)], force=force)
     fit = fit_projector(read_projector_csv(csv), model=model, bits=None if bits is None else int(bits),
                         wavelength_nm=wavelength_nm, date=date, measured_in=measured_in)
     update_calibration(out, projector=fit, force=force)

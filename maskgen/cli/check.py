@@ -9,7 +9,7 @@ import click
 
 from maskgen.check import ANGLE_TOL_DEG, MIN_LENGTH_MM, MISMATCH_TOL, check_geometry
 from maskgen.errors import FileFormatError, MaskgenError
-from maskgen.fileio import atomic_write
+from maskgen.fileio import atomic_write, plan_outputs
 from maskgen.material import Material
 from maskgen.render import read_layout
 
@@ -42,6 +42,8 @@ def check(ctx, file, lam_par, nu, angle_tol, mismatch_tol, min_length, json_out,
     path = Path(file)
     if not path.exists():
         raise FileFormatError(f"{path}: no such file")
+    if json_out:
+        plan_outputs([("--json", json_out)], force=force, inputs=[path])
     sheet, lit, meta = read_layout(path)
     material_meta = (meta or {}).get("material", {}) if isinstance(meta, dict) else {}
     if lam_par is None:

@@ -11,7 +11,7 @@ import click
 import numpy as np
 
 from maskgen.errors import DesignError, FileFormatError, TemplateError
-from maskgen.fileio import atomic_write, check_writable
+from maskgen.fileio import atomic_write, plan_outputs
 
 TARGETS = ("cone", "sphere", "cylinder", "truncated-cone", "negative-k", "profile")
 
@@ -114,8 +114,8 @@ def run_disk(values: dict, outs: list[Path], output_values: dict, *, report: str
     rep = None if report is None else (outs[0].with_suffix(".json") if report == "auto" else Path(report))
     plot_path = None if plot is None else (outs[0].with_name(outs[0].stem + "-plot.png")
                                            if plot == "auto" else Path(plot))
-    for p in [*outs, *(x for x in (rep, plot_path) if x)]:
-        check_writable(p, force)
+    plan_outputs([*(("--out", p) for p in outs), ("--report", rep), ("--plot", plot_path)],
+                 force=force, inputs=[v.get("calibration"), v.get("profile")])
     options = GreyOptions(dpi=float(o["dpi"]), bits=int(o["bits"]), dither=Dither(o["dither"]),
                           margin_mm=float(o["margin"]), mirror=bool(o["mirror"]),
                           radial_samples=int(o["samples"]))

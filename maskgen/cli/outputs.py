@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from maskgen.fileio import atomic_write, check_writable
+from maskgen.fileio import atomic_write, plan_outputs
 from maskgen.layout import Layout
 from maskgen.render import provenance, render_bytes
 from maskgen.render.options import OutputFormat, PngMode, RenderOptions, Tone
@@ -37,8 +37,7 @@ def write_outputs(layout: Layout, outs: list[Path], output_values: dict, *,
     options = render_options(output_values)
     formats = [OutputFormat.from_path(p) for p in outs]
     rep = report_path(report, outs)
-    for p in [*outs, *([rep] if rep else [])]:
-        check_writable(p, force)
+    plan_outputs([*(("--out", p) for p in outs), ("--report", rep)], force=force)
     prov = provenance(layout, command=command, render_options=options_dict(options))
     blobs = [render_bytes(layout, fmt, options, prov) for fmt in formats]
     written = []

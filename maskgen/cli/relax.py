@@ -14,7 +14,7 @@ import click
 import numpy as np
 
 from maskgen.errors import MaskgenError, TemplateError
-from maskgen.fileio import atomic_write, check_writable
+from maskgen.fileio import atomic_write, plan_outputs
 
 FORMATS = (".obj", ".ply", ".png", ".html")
 
@@ -132,8 +132,7 @@ def relax(thickness, quality, mesh_size, tol, max_iter, model, seed, outs, repor
         if p.suffix.lower() not in FORMATS:
             raise click.UsageError(f"--out {p}: the format comes from the extension, one of {', '.join(FORMATS)}")
     rep = outs[0].with_suffix(".json") if report else None
-    for p in [*outs, *([rep] if rep else [])]:
-        check_writable(p, force)
+    plan_outputs([*(("--out", p) for p in outs), ("--report", rep)], force=force)
     t = thickness if thickness is not None else 0.02 * length
     t0 = time.perf_counter()
     sc = (disk_scene(design, thickness=t, element_size=size) if kind == "disk"

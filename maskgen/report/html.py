@@ -26,7 +26,7 @@ import numpy as np
 
 from maskgen.errors import RenderError
 from maskgen.report._assets import CSS, JS
-from maskgen.report.shape import ShapeView
+from maskgen.report.shape import ShapeView, gauss_limit
 from maskgen.report.svgplot import Plot, plot_svg
 
 #: Largest report written, bytes.
@@ -92,19 +92,6 @@ class DesignReport:
     parameters: Mapping[str, Any] = field(default_factory=dict)
     provenance: Mapping[str, Any] = field(default_factory=dict)
     notes: Sequence[str] = ()
-
-
-def gauss_limit(gauss: np.ndarray) -> float:
-    """Colour-scale limit for Gauss curvature, 1/mm^2: the 98th percentile of |K|, or
-    5 % of the largest |K| where curvature is concentrated at a few vertices (an
-    isometry's tips); 1 for a flat sheet."""
-    k = np.abs(np.asarray(gauss, float))
-    k = k[np.isfinite(k)]
-    if not k.size or k.max() == 0:
-        return 1.0
-    top = float(k.max())
-    p98 = float(np.percentile(k, 98))
-    return p98 if p98 >= 1e-3 * top else 0.05 * top
 
 
 def _b64(array: np.ndarray, dtype: str) -> str:

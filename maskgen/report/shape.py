@@ -184,3 +184,16 @@ def revolution_shape(R_mm: np.ndarray, psi_mm: np.ndarray, z_mm: np.ndarray, *,
     faces = np.concatenate(faces)
     kv, total = vertex_gauss(x, faces)
     return ShapeView(x, faces, kv, source, total)
+
+
+def gauss_limit(gauss: np.ndarray) -> float:
+    """Colour-scale limit for Gauss curvature, 1/mm^2: the 98th percentile of |K|, or
+    5 % of the largest |K| where curvature is concentrated at a few vertices (an
+    isometry's tips); 1 for a flat sheet."""
+    k = np.abs(np.asarray(gauss, float))
+    k = k[np.isfinite(k)]
+    if not k.size or k.max() == 0:
+        return 1.0
+    top = float(k.max())
+    p98 = float(np.percentile(k, 98))
+    return p98 if p98 >= 1e-3 * top else 0.05 * top

@@ -11,6 +11,7 @@ from maskgen.cli.layouts import PATTERNS
 from maskgen.cli.options import material_options, output_options, sheet_options
 from maskgen.cli.patterns import OUTPUT_KEYS, run
 from maskgen.errors import TemplateError
+from maskgen.templates import resolve_template
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -85,14 +86,15 @@ def _outs(out: str | None, pattern: str, output: dict, template: Path) -> list[P
     return [dest]
 
 
-@click.command(help="""Render a template (templates/*.toml); command-line options override it.
+@click.command(help="""Render a template: a shipped one by name ('maskgen templates' lists them) or a
+TOML file; command-line options override it.
 
 --out is a folder (one file per format listed in the template's [output] formats,
 named after the template) or a single file whose extension picks the format.
 
 \b
 Example:
-  maskgen build templates/cone.toml --out output/ --lambda 0.8""")
+  maskgen build cone --out output/ --lambda 0.8""")
 @click.argument("template", type=click.Path(dir_okay=False))
 @material_options
 @sheet_options
@@ -112,7 +114,7 @@ Example:
               help="Override any template key (repeatable), e.g. --set curvature_radius=6.")
 @output_options
 def build(template, outs, overrides, **kwargs):
-    template = Path(template)
+    template = resolve_template(template)
     pattern, values, output = load_template(template)
     sets = parse_set(overrides)
     if len(outs) > 1:

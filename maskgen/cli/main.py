@@ -62,7 +62,7 @@ def cli() -> None:
 
 
 def _register() -> None:
-    from maskgen.cli import build, calibrate, check, disk, frames, patterns, projector, relax
+    from maskgen.cli import build, calibrate, check, disk, frames, patterns, projector, relax, templates
 
     for command in patterns.COMMANDS:
         cli.add_command(command)
@@ -73,6 +73,7 @@ def _register() -> None:
     cli.add_command(projector.projector)
     cli.add_command(frames.frames)
     cli.add_command(relax.relax)
+    cli.add_command(templates.templates)
 
 
 _register()

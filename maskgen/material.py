@@ -29,6 +29,14 @@ NU_LCE = 0.5
 NU_PHOTO_GLASS = 2.0
 NU_BARROMORPH = 0.0
 
+#: Allowed ``nu``: 0 (barromorph) to 10, five times a photo-glass's ~2; larger values
+#: describe no material and make ``lam_perp`` overflow (``nu = 1600`` did).
+NU_RANGE = (0.0, 10.0)
+#: Allowed stretches ``lam_par`` and ``lam_perp``: a length ratio beyond 1e4 either way
+#: is no material (LCEs stay within about [0.3, 4]); the bound keeps every derived
+#: length (pyramid heights, ...) finite and meaningful.
+STRETCH_RANGE = (1e-4, 1e4)
+
 
 @dataclass(frozen=True)
 class Material:
@@ -47,8 +55,9 @@ class Material:
     Raises
     ------
     MaterialError
-        If a value is non-finite, ``lam_par <= 0``, ``nu < 0``, or the two
-        stretches lie on the same side of 1 (no compatible interface).
+        If a value is not a finite number, ``lam_par`` or ``lam_perp`` is outside
+        :data:`STRETCH_RANGE`, or ``nu`` is outside :data:`NU_RANGE` (``nu < 0`` puts
+        both stretches on the same side of 1: no compatible interface).
     """
 
     lam_par: float
@@ -56,13 +65,29 @@ class Material:
 
     def __post_init__(self) -> None:
         lam, nu = self.lam_par, self.nu
-        if not (isinstance(lam, (int, float)) and math.isfinite(lam)) or lam <= 0:
-            raise MaterialError(f"lambda_par={lam!r} must be a finite number > 0")
-        if not (isinstance(nu, (int, float)) and math.isfinite(nu)) or nu < 0:
+        s_lo, s_hi = STRETCH_RANGE
+        nu_lo, nu_hi = NU_RANGE
+        for name, value in (("lambda_par", lam), ("nu", nu)):
+            if (isinstance(value, bool) or not isinstance(value, (int, float))
+                    or not math.isfinite(value)):
+                raise MaterialError(f"{name}={value!r} is not a finite number")
+        if not s_lo <= lam <= s_hi:
+            raise MaterialError(f"lambda_par={lam!r} must be in [{s_lo:g}, {s_hi:g}] "
+                                "(> 0; a stretch beyond 1e4 either way is no material)")
+        if nu < nu_lo:
             raise MaterialError(
-                f"nu={nu!r} must be a finite number >= 0 (nu < 0 puts both stretches "
-                "on the same side of 1: no compatible interface exists)"
-            )
+                f"nu={nu!r} must be in [{nu_lo:g}, {nu_hi:g}] (nu < 0 puts both stretches "
+                "on the same side of 1: no compatible interface exists)")
+        if nu > nu_hi:
+            raise MaterialError(
+                f"nu={nu!r} must be in [{nu_lo:g}, {nu_hi:g}], the physical range (0 "
+                "barromorph, 0.5 LCE, ~2 photo-glass)")
+        lam_perp = math.exp(-nu * math.log(lam))
+        if not s_lo <= lam_perp <= s_hi:
+            raise MaterialError(
+                f"lambda_par={lam!r} with nu={nu!r} gives lambda_perp={lam_perp:.3g}, outside "
+                f"the physical range [{s_lo:g}, {s_hi:g}] of a stretch; use a smaller nu or "
+                "a lambda_par nearer 1")
         object.__setattr__(self, "lam_par", float(lam))
         object.__setattr__(self, "nu", float(nu))
 

@@ -90,3 +90,24 @@ def test_length_mismatch_of_known_directions():
     m = Material(0.8, 0.5)
     assert m.length_mismatch(np.array([[1.0, 0.0]]))[0] == pytest.approx(0.2)
     assert m.length_mismatch(np.array([[0.0, 3.0]]))[0] == pytest.approx(m.lam_perp - 1)
+
+
+@pytest.mark.parametrize("nu", [10.5, 1000.0, 1600.0])
+def test_nu_beyond_the_physical_range_is_refused(nu):
+    # nu = 1600 overflowed lambda_perp (OverflowError); nu = 1000 gave an 8e97 mm pyramid
+    with pytest.raises(MaterialError, match=rf"nu={nu!r} must be in \[0, 10\], the physical range"):
+        Material(0.8, nu)
+
+
+def test_nan_nu_is_not_reported_as_negative():
+    with pytest.raises(MaterialError) as info:
+        Material(0.9, float("nan"))
+    assert str(info.value) == "nu=nan is not a finite number"
+
+
+def test_lambda_perp_outside_the_stretch_range_is_refused():
+    assert Material(0.4, 10.0).lam_perp < 1e4  # the edge of the range is allowed
+    with pytest.raises(MaterialError, match="lambda_perp=5.08e\\+04, outside the physical range"):
+        Material(0.3, 9.0)
+    with pytest.raises(MaterialError, match=r"lambda_par=100000.0 must be in \[0.0001, 10000\]"):
+        Material(1e5, 0.5)

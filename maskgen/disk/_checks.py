@@ -6,6 +6,7 @@ import math
 import numpy as np
 
 from maskgen.errors import DesignError
+from maskgen.material import NU_RANGE
 
 
 def _is_number(value) -> bool:
@@ -32,9 +33,12 @@ def fraction(name: str, value, *, low_open: bool = True) -> float:
 
 
 def poisson(nu) -> float:
-    """The exponent ``nu >= 0`` of ``lambda_perp = lambda_par**-nu`` (docs/physics.md §1)."""
-    if not _is_number(nu) or not math.isfinite(nu) or nu < 0:
-        raise DesignError(f"nu={nu!r} must be a finite number >= 0")
+    """The exponent ``nu`` of ``lambda_perp = lambda_par**-nu`` (docs/physics.md §1), in
+    the physical range :data:`maskgen.material.NU_RANGE`."""
+    lo, hi = NU_RANGE
+    if not _is_number(nu) or not math.isfinite(nu) or not lo <= nu <= hi:
+        raise DesignError(f"nu={nu!r} must be a finite number >= {lo:g} and <= {hi:g} (the "
+                          "physical range: 0 barromorph, 0.5 LCE, ~2 photo-glass)")
     return float(nu)
 
 

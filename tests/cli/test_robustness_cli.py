@@ -1,0 +1,33 @@
+"""Issue 10's command-line cases: every allowed value answered, every bad one in one line."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+
+def error_line(res) -> str:
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    assert lines[0].startswith("maskgen: error: ")
+    return lines[0]
+
+
+@pytest.mark.parametrize("args", [
+    ["cone", "--nu", "1600"],
+    ["cone", "--nu", "1000"],
+    ["disk", "cone", "--lambda", "0.9", "--nu", "1600", "--calibration", "demo"],
+])
+def test_nu_beyond_the_physical_range(run, args):
+    res = run(*args, "--out", "x.png")
+    assert res.exit_code == 2
+    line = error_line(res)
+    assert "<= 10" in line or "[0, 10]" in line
+    assert "physical range" in line and not Path("x.png").exists()
+
+
+def test_nan_nu_says_not_finite(run):
+    res = run("cone", "--nu", "nan", "--out", "x.svg")
+    assert res.exit_code == 2
+    line = error_line(res)
+    assert "not a finite number" in line and "nu < 0" not in line

@@ -124,16 +124,14 @@ def isometry_mesh(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
     hx, hy = w / nx / 2, h / ny / 2
     gamma = layout.material.gamma
     # where the interfaces v = +-gamma u leave the cell: on its sides or its top and bottom
-    if math.isfinite(gamma):
-        ux, uy = min(hx, hy / gamma), min(hy, gamma * hx)
-    else:  # nu = 0: the interfaces run along y
-        ux, uy = 0.0, hy
+    ux, uy = min(hx, hy / gamma), min(hy, gamma * hx)
     ring = np.array([[hx, -hy], [hx, -uy], [hx, uy], [hx, hy], [ux, hy], [-ux, hy], [-hx, hy],
                      [-hx, uy], [-hx, -uy], [-hx, -hy], [-ux, -hy], [ux, -hy]])
     gap = np.linalg.norm(ring - np.roll(ring, 1, axis=0), axis=1)
     ring = ring[gap > 1e-12 * max(hx, hy)]
     fan = np.stack([np.zeros_like(ring), ring, np.roll(ring, -1, axis=0)], axis=1)  # (T, 3, 2)
-    fan = fan[np.abs(np.cross(fan[:, 1] - fan[:, 0], fan[:, 2] - fan[:, 0])) > 1e-12 * hx * hy]
+    u, v = fan[:, 1] - fan[:, 0], fan[:, 2] - fan[:, 0]
+    fan = fan[np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]) > 1e-12 * hx * hy]
     cells = nx * ny
     n = max(1, min(6, int(math.sqrt(TARGET_FACES / (len(fan) * cells)))))
     ci, cj = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")

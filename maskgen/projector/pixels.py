@@ -303,7 +303,8 @@ class ProjectorGrid:
         else:
             r0, r1 = math.floor(y0 - m), math.ceil(y1 + m)
             c0, c1 = math.floor(x0 - m), math.ceil(x1 + m)
-        r0, c0 = max(r0, 0) // align * align, max(c0, 0) // align * align
+        r0 = min(max(r0, 0), self.height_px - 1) // align * align
+        c0 = min(max(c0, 0), self.width_px - 1) // align * align
         r1, c1 = min(max(r1, r0 + 1), self.height_px), min(max(c1, c0 + 1), self.width_px)
         return GridWindow(self, r0, r1, c0, c1)
 

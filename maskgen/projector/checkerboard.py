@@ -88,35 +88,80 @@ class Checkerboard:
         return {"nx": self.nx, "ny": self.ny, "square": self.square, "x0": self.x0, "y0": self.y0}
 
 
-def projector_board(grid: ProjectorGrid, nx: int = 9, ny: int = 6,
-                    square_px: float | None = None) -> Checkerboard:
-    """A board centred in the projector field, in plane px, with a white margin around it.
+#: Where :func:`projector_board` can place a board in the field.
+POSITIONS = ("centre", "top-left", "top-right", "bottom-left", "bottom-right")
+#: At a corner position the default board (with its margin) spans this fraction of the
+#: field each way, so boards in the four corners overlap in the middle.
+CORNER_BOARD_FRACTION = 2.0 / 3.0
 
-    ``square_px`` (column pitches) defaults to the largest whole number that leaves
-    one square of margin on every side.
+
+def projector_board(grid: ProjectorGrid, nx: int = 9, ny: int = 6,
+                    square_px: float | None = None, *, position: str = "centre",
+                    offset_px: tuple[int, int] = (0, 0)) -> Checkerboard:
+    """A board in the projector field, in plane px, with at least one square of lit margin.
+
+    Parameters
+    ----------
+    grid : ProjectorGrid
+    nx, ny : int
+        Inner corners per row and rows.
+    square_px : float or None
+        Square side, column pitches.  Default: the largest whole number that leaves one
+        square of margin on every side (centred), or that makes the board and its
+        margin span :data:`CORNER_BOARD_FRACTION` of the field (corner positions).
+    position : str
+        One of :data:`POSITIONS`: centred, or against a corner of the field with one
+        square of margin.  Several photos of boards in the corners cover the field, so
+        the registration interpolates where one centred board extrapolates.
+    offset_px : (int, int)
+        A further shift, whole plane px (X right, Y down).
 
     Raises
     ------
     GeometryError
-        If the board with its margin does not fit in the field.
+        Unknown position, or a board (with its margin) that leaves the field.
     """
+    if position not in POSITIONS:
+        raise GeometryError(f"position={position!r} must be one of {', '.join(POSITIONS)}")
+    dx, dy = offset_px
+    if any(isinstance(v, bool) or not float(v).is_integer() for v in (dx, dy)):
+        raise GeometryError(f"offset {dx},{dy} must be whole projector px (the squares' edges stay "
+                            "between mirror centres)")
     fx0, fy0, fx1, fy1 = grid.field_box
     w, h = fx1 - fx0, fy1 - fy0
     if square_px is None:
-        square_px = float(math.floor(min(w / (nx + 3), h / (ny + 3))))
+        share = 1.0 if position == "centre" else CORNER_BOARD_FRACTION
+        square_px = float(math.floor(min(share * w / (nx + 3), share * h / (ny + 3))))
+    if not (math.isfinite(square_px) and square_px >= 4):
+        raise GeometryError(f"square={square_px!r} px must be a number >= 4 px")
     board = Checkerboard(nx, ny, float(square_px))
     bw, bh = board.size
-    if bw + 2 * square_px > w + 1e-9 or bh + 2 * square_px > h + 1e-9 or square_px < 4:
-        raise GeometryError(f"a {nx}x{ny} board of {square_px:g} px squares (plus one square of "
-                            f"margin) does not fit the {w:g} x {h:g} px field, or its squares are "
-                            "below 4 px")
+    s = float(square_px)
+    if bw + 2 * s > w + 1e-9 or bh + 2 * s > h + 1e-9:
+        raise GeometryError(f"a {nx}x{ny} board of {s:g} px squares (plus one square of margin) "
+                            f"does not fit the {w:g} x {h:g} px field; the square must be at most "
+                            f"{math.floor(min(w / (nx + 3), h / (ny + 3)))} px")
     # Edges must fall between mirror centres: diamond rows alternate centres on whole
     # and half columns (and rows sit on whole and half Y), so a quarter offset puts every
     # edge where the mirrors' mean boundary is -- no bias in the detected corners.
     quarter = 0.25 if grid.diamond else 0.0
-    x0 = math.floor(fx0 + (w - bw) / 2) + quarter
-    y0 = math.floor(fy0 + (h - bh) / 2) + quarter
-    return Checkerboard(nx, ny, float(square_px), float(x0), float(y0))
+    if position == "centre":
+        x0 = math.floor(fx0 + (w - bw) / 2) + quarter
+        y0 = math.floor(fy0 + (h - bh) / 2) + quarter
+    else:
+        vertical, horizontal = position.split("-")
+        x0 = (math.ceil(fx0 + s - quarter) if horizontal == "left"
+              else math.floor(fx1 - s - bw - quarter)) + quarter
+        y0 = (math.ceil(fy0 + s - quarter) if vertical == "top"
+              else math.floor(fy1 - s - bh - quarter)) + quarter
+    # half a pixel of slack: snapping to the mirror grid may eat into the margin
+    lo_x, hi_x = math.ceil(fx0 + s - x0 - 0.5), math.floor(fx1 - s - bw - x0 + 0.5)
+    lo_y, hi_y = math.ceil(fy0 + s - y0 - 0.5), math.floor(fy1 - s - bh - y0 + 0.5)
+    if not (lo_x <= dx <= hi_x and lo_y <= dy <= hi_y):
+        raise GeometryError(f"offset {int(dx)},{int(dy)} px moves the board (and its one-square "
+                            f"margin) off the field: at {position} the offset must be in "
+                            f"[{lo_x}, {hi_x}] x [{lo_y}, {hi_y}] px")
+    return Checkerboard(nx, ny, s, float(x0 + dx), float(y0 + dy))
 
 
 def board_frame(grid: ProjectorGrid, board: Checkerboard) -> np.ndarray:
@@ -147,8 +192,10 @@ def detect_corners(photo: np.ndarray, nx: int, ny: int, source: str = "photo") -
     ``findChessboardCornersSB`` finds the board (the classic detector if it fails);
     ``cornerSubPix`` then refines every corner with a window of a quarter of the
     square side (the sector-based detector alone is off by ~0.4 px, and by several
-    px on blurred photos; see bench/frames_tradeoff.py).  Order: OpenCV's (row by
-    row, from whichever end it picked; see :func:`orient_corners`).
+    px on blurred photos; see bench/frames_tradeoff.py).  A corner that disagrees with
+    its neighbours is first moved to where they put it (:func:`_reseed_outliers`).
+    Order: OpenCV's (row by row, from whichever end it picked; see
+    :func:`orient_corners`).
 
     Raises
     ------
@@ -165,15 +212,76 @@ def detect_corners(photo: np.ndarray, nx: int, ny: int, source: str = "photo") -
         raise PatternNotFoundError(f"{source}: no {nx}x{ny} checkerboard (inner corners) found in "
                                    f"the {img.shape[1]} x {img.shape[0]} px image; check the corner "
                                    "count, focus and exposure")
-    corners = corners.reshape(-1, 1, 2).astype(np.float32)
-    grid = corners.reshape(ny, nx, 2)
-    side = float(np.median(np.concatenate([
-        np.linalg.norm(np.diff(grid, axis=1), axis=-1).ravel(),
-        np.linalg.norm(np.diff(grid, axis=0), axis=-1).ravel()])))
+    grid = corners.reshape(ny, nx, 2).astype(np.float64)
+    side = _median_side(grid)
     half = int(np.clip(round(0.25 * side), 2, 15))
+    corners = _reseed_outliers(grid, side).reshape(-1, 1, 2).astype(np.float32)
     criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-4)
     corners = cv2.cornerSubPix(img, corners, (half, half), (-1, -1), criteria)
     return corners.reshape(-1, 2).astype(np.float64) + 0.5
+
+
+def _median_side(grid: np.ndarray) -> float:
+    """Median distance between neighbouring corners of a ``(ny, nx, 2)`` grid, px."""
+    return float(np.median(np.concatenate([
+        np.linalg.norm(np.diff(grid, axis=1), axis=-1).ravel(),
+        np.linalg.norm(np.diff(grid, axis=0), axis=-1).ravel()])))
+
+
+def corner_information(photo: np.ndarray, corners: np.ndarray, nx: int, ny: int) -> np.ndarray:
+    """Relative precision of each detected corner, ``(N, 2, 2)`` (mean trace 2).
+
+    The structure tensor ``sum grad I grad I^T`` over the refinement window: for a
+    gradient-based corner estimate in white noise the covariance is
+    ``sigma^2 (sum grad I grad I^T)^-1`` (Foerstner), so a corner with less contrast
+    (vignetting, a dim projector edge) or foreshortened edges weighs less.  Only the
+    relative values are used; the scale comes from the fit's residuals.
+    """
+    img = _grey(photo).astype(np.float32)
+    half = int(np.clip(round(0.25 * _median_side(np.asarray(corners, float).reshape(ny, nx, 2))), 2, 15))
+    gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3) / 8
+    gy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3) / 8
+    k = (2 * half + 1, 2 * half + 1)
+    sums = [cv2.boxFilter(g, cv2.CV_32F, k, normalize=False) for g in (gx * gx, gx * gy, gy * gy)]
+    xy = np.asarray(corners, float).reshape(-1, 2)
+    c = np.clip(np.floor(xy[:, 0]).astype(int), 0, img.shape[1] - 1)
+    r = np.clip(np.floor(xy[:, 1]).astype(int), 0, img.shape[0] - 1)
+    xx, xy_, yy = (m[r, c].astype(np.float64) for m in sums)
+    info = np.stack([np.stack([xx, xy_], -1), np.stack([xy_, yy], -1)], -2)
+    scale = float(np.mean(xx + yy)) / 2
+    if not scale > 0:
+        return np.broadcast_to(np.eye(2), (len(xy), 2, 2)).copy()
+    return info / scale
+
+
+#: A detected corner farther than this fraction of the square side from where its
+#: neighbours put it is re-seeded there before the sub-pixel refinement.
+RESEED_FRACTION = 0.05
+
+
+def _reseed_outliers(grid: np.ndarray, side: float) -> np.ndarray:
+    """Move corners that disagree with their neighbours to the neighbours' prediction.
+
+    The sector-based detector now and then returns one corner ~0.2 square sides off;
+    ``cornerSubPix`` cannot recover from there (its window then sees a straight edge).
+    Each corner is predicted by a least-median homography of the lattice to its
+    neighbours within two rows and columns (lens distortion is smooth at that scale).
+    """
+    ny, nx = grid.shape[:2]
+    out = grid.copy()
+    a, b = np.mgrid[0:ny, 0:nx]
+    for i in range(ny):
+        for j in range(nx):
+            near = (np.abs(a - i) <= 2) & (np.abs(b - j) <= 2)
+            near[i, j] = False
+            src = np.column_stack([b[near], a[near]]).astype(np.float64)
+            m, _ = cv2.findHomography(src, grid[near], cv2.LMEDS)
+            if m is None:
+                continue
+            pred = apply_homography(m, np.array([j, i], dtype=np.float64))
+            if np.linalg.norm(pred - grid[i, j]) > RESEED_FRACTION * side:
+                out[i, j] = pred
+    return out
 
 
 def _bilinear(img: np.ndarray, xy: np.ndarray) -> np.ndarray:

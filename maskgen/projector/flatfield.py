@@ -1,8 +1,8 @@
 """Flat-field correction: even out the projector's field from a photo of a full-on frame.
 
 The photo (camera px, same pose as the geometric calibration) is mapped into the
-projector's native grid: each mirror centre (plane px) -> sample mm -> camera px,
-bilinear.  Lightly smoothed (Gaussian, ``smooth_px`` column pitches) to remove camera
+projector's native grid: each mirror centre (plane px) -> sample mm -> camera px
+(through the lens's distortion when the calibration has one), bilinear.  Lightly smoothed (Gaussian, ``smooth_px`` column pitches) to remove camera
 noise and normalised to its maximum, it is the relative field ``f`` (dimensionless).
 
 Over the *usable area* (the mirrors a design lights) the field is clipped to its
@@ -26,7 +26,8 @@ import cv2
 import numpy as np
 
 from maskgen.errors import RenderError
-from maskgen.projector.geometry import Homography, apply_homography
+from maskgen.projector.camera import CameraView, as_camera_view
+from maskgen.projector.geometry import Homography
 from maskgen.projector.pixels import GridWindow, ProjectorGrid
 
 #: A usable mirror darker than this fraction of the brightest is refused: the sheet
@@ -91,7 +92,7 @@ def flat_from_native(image: np.ndarray, grid: ProjectorGrid, *, smooth_px: float
 
 
 def flat_from_photo(photo: np.ndarray, grid: ProjectorGrid, homography: Homography,
-                    mm_to_camera: np.ndarray, *, smooth_px: float = 2.0,
+                    mm_to_camera: "CameraView | np.ndarray", *, smooth_px: float = 2.0,
                     source: str = "flat-field photo") -> FlatField:
     """A flat field from a camera photo of a full-on frame.
 
@@ -102,17 +103,19 @@ def flat_from_photo(photo: np.ndarray, grid: ProjectorGrid, homography: Homograp
     grid : ProjectorGrid
     homography : Homography
         Sample mm -> projector plane px.
-    mm_to_camera : (3, 3) float64
-        Sample mm -> camera px (from the geometric calibration).
+    mm_to_camera : CameraView or (3, 3) float64
+        Sample mm -> camera px (the geometric calibration's camera, with its lens; a
+        plain matrix for a distortion-free camera).
     smooth_px : float
         Gaussian sigma, column pitches (>= 0).
     """
+    view = as_camera_view(mm_to_camera)
     img = np.asarray(photo, dtype=np.float32)
     if img.ndim == 3:
         img = img[..., :3].mean(axis=2)
     raw = np.empty(grid.shape)
     for r0, r1 in grid.row_bands(256):
-        cam = apply_homography(mm_to_camera, homography.to_mm(grid.mirror_centres(r0, r1)))
+        cam = view.to_camera(homography.to_mm(grid.mirror_centres(r0, r1)))
         mx = (cam[..., 0] - 0.5).astype(np.float32)
         my = (cam[..., 1] - 0.5).astype(np.float32)
         raw[r0:r1] = cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,

@@ -239,7 +239,15 @@ def fit_homography(mm: np.ndarray, px: np.ndarray, *, ransac_px: float = 2.0,
     if matrix is None:
         raise GeometryError(f"{what}: no homography fits these points (degenerate configuration)")
     inliers = mask.ravel().astype(bool) if mask is not None else np.ones(len(mm), bool)
-    homography = Homography(matrix)
+    return summarise_fit(Homography(matrix), mm, px, inliers, ransac_px)
+
+
+def summarise_fit(homography: Homography, mm: np.ndarray, px: np.ndarray, inliers: np.ndarray,
+                  ransac_px: float) -> HomographyFit:
+    """Residuals, RMS and status of ``homography`` on point pairs with given ``inliers (N,) bool``."""
+    mm = np.asarray(mm, dtype=float)
+    px = np.asarray(px, dtype=float)
+    inliers = np.asarray(inliers, dtype=bool)
     res_px = np.linalg.norm(homography.to_px(mm) - px, axis=1)
     res_um = 1000.0 * np.linalg.norm(homography.to_mm(px) - mm, axis=1)
     sel = inliers if inliers.any() else np.ones_like(inliers)

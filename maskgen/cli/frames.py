@@ -289,12 +289,15 @@ Examples:
               help="Output folder for frame_NNNN.png and manifest.json.")
 @click.option("--preview", is_flag=True, help="Also write preview.png: the frames over the calibration photo.")
 @click.option("--photo", default=None, help="Photo for --preview. [default: the one in --geometry]")
+@click.option("--html", default=None, type=click.Path(dir_okay=False),
+              help="Also write the design report (.html): each step's design at true scale, its frame, "
+                   "the dose checks, provenance and warnings.")
 @click.option("--allow-dose-error", is_flag=True,
               help="Write the frames even if a grey-scale step's delivered dose misses the design "
                    "(|deviation| median > 2 % or p95 > 5 %).")
 @click.option("--force", is_flag=True, help="Overwrite existing files.")
 def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits, dither, supersample,
-           led, out, preview, photo, allow_dose_error, force, **step_opts):
+           led, out, preview, photo, html, allow_dose_error, force, **step_opts):
     from maskgen import __version__
     from maskgen.cli.progress import FrameProgress
     from maskgen.projector.manifest import Manifest, pack_images, schedule
@@ -317,6 +320,10 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
     check_writable(manifest_path, force)
     if preview:
         check_writable(preview_path, force)
+    if html:
+        if Path(html).suffix.lower() != ".html":
+            raise click.UsageError(f"--html {html}: the design report is written as .html")
+        check_writable(Path(html), force)
     if not force and out.is_dir() and any(out.glob("frame_*.png")):
         raise click.UsageError(f"{out} already holds frame_*.png files; pass --force or use a new --out")
     previous = previous_frames(out) if force else PreviousFrames()  # read before anything is written
@@ -356,6 +363,11 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
     doses, failed = _dose_checks(prepared, blocks, setup, allow_dose_error)
     if failed:
         return 1
+    page = None
+    if html:
+        from maskgen.report.frames import frames_html
+
+        page = frames_html(prepared, provenance, doses)
     manifest = Manifest(provenance, prepared, blocks, setup)
     for entry, dose in zip(manifest.steps, doses):
         entry["checks"] = {**entry["checks"], "dose": dose}
@@ -387,6 +399,9 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
     total = manifest.to_dict().get("totals", {})
     click.echo(f"wrote {manifest_path} ({len(manifest.frames)} frame(s), {len(blocks)} block(s), "
                f"{total.get('wall_time_s', 0):.6g} s in all)")
+    if page is not None:
+        atomic_write(Path(html), page, force=force)
+        click.echo(f"wrote {html} (design report)")
 
 
 def _dose_checks(prepared, blocks, setup, allow: bool) -> tuple[list[dict], bool]:

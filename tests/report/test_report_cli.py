@@ -72,3 +72,17 @@ def test_relax_model_line_says_isometry_once(run, tmp_path):
     assert "exact forward isometry, no relaxation" in page
     assert "isometry isometry" not in page
     assert "isometry isometry" not in (tmp_path / "d.json").read_text(encoding="utf-8")
+
+
+def test_frames_html(run, tmp_path):
+    (tmp_path / "t.toml").write_text('pattern = "cone"\nlambda = 0.8\nsize = 20.0\n', encoding="utf-8")
+    result = run("frames", "t.toml", "--device", "lcr4500", "--exposure", "60", "--out", "fr", "--html", "fr.html")
+    assert result.exit_code == 0, result.output
+    assert "wrote fr.html (design report)" in result.output
+    page = (tmp_path / "fr.html").read_text(encoding="utf-8")
+    assert 'id="frames"' in page and 'id="view3d"' in page and "delivered intensity" in page
+    assert "lcr4500" in page.lower() or "LightCrafter 4500" in page
+    again = run("frames", "t.toml", "--device", "lcr4500", "--exposure", "60", "--out", "fr2", "--html", "fr.html")
+    assert again.exit_code == 2 and not (tmp_path / "fr2").exists()
+    wrong = run("frames", "t.toml", "--device", "lcr4500", "--exposure", "60", "--out", "fr3", "--html", "fr.txt")
+    assert wrong.exit_code == 2 and ".html" in wrong.output

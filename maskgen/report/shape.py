@@ -185,13 +185,14 @@ def revolution_shape(R_mm: np.ndarray, psi_mm: np.ndarray, z_mm: np.ndarray, *,
 
 
 def gauss_limit(gauss: np.ndarray) -> float:
-    """Colour-scale limit for Gauss curvature, 1/mm^2: the 98th percentile of |K|, or
-    5 % of the largest |K| where curvature is concentrated at a few vertices (an
-    isometry's tips); 1 for a flat sheet."""
+    """Colour-scale limit for Gauss curvature, 1/mm^2: 1.25 times the 98th percentile of
+    |K| (headroom, so that a uniform curvature is not drawn in the darkest colour and its
+    shading stays visible), or 5 % of the largest |K| where curvature is concentrated at
+    a few vertices (an isometry's tips); 1 for a flat sheet."""
     k = np.abs(np.asarray(gauss, float))
     k = k[np.isfinite(k)]
     if not k.size or k.max() == 0:
         return 1.0
     top = float(k.max())
     p98 = float(np.percentile(k, 98))
-    return p98 if p98 >= 1e-3 * top else 0.05 * top
+    return 1.25 * p98 if p98 >= 1e-3 * top else 0.05 * top

@@ -148,7 +148,7 @@ def test_revolution_shape_of_a_cap_has_its_curvature():
 def test_gauss_limit():
     assert gauss_limit(np.zeros(10)) == 1.0
     spread = np.linspace(-1.0, 1.0, 1001)
-    assert gauss_limit(spread) == pytest.approx(0.98, abs=1e-3)
+    assert gauss_limit(spread) == pytest.approx(1.25 * 0.98, abs=1e-3)
     tip = np.zeros(1000)
     tip[3] = 50.0
     assert gauss_limit(tip) == pytest.approx(2.5)

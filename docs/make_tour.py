@@ -38,6 +38,9 @@ def main() -> None:
         subprocess.run([sys.executable, "-m", "maskgen", *args, "--calibration", "demo", "--dpi", "200",
                         "--out", str(out), "--plot", str(IMG / f"{name}-plot.png"), "--force"],
                        check=True)
+    subprocess.run([sys.executable, "-m", "maskgen", "relax", "--thickness", "0.2", "--out",
+                    str(IMG / "relax-cone.png"), "--force", "cone", "--lambda", "0.8", "--size", "20"],
+                   check=True)
 
 
 if __name__ == "__main__":

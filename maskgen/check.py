@@ -12,12 +12,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
 from maskgen.errors import MaskgenError
-from maskgen.layout import Layout, interface_segments
+from maskgen.layout import Layout, as_multipolygon, interface_segments
 from maskgen.material import Material
+from maskgen.measurable import check_measurable, unmeasurable
 
 #: Defaults: 0.1 deg of angle, 0.1 % of length, segments under 1 um ignored (below
 #: any mask's resolution, and where file coordinates' rounding dominates the angle).
@@ -105,24 +107,44 @@ def _angle_error(angle: np.ndarray, theta: float) -> np.ndarray:
     return np.minimum(wrap(angle - theta), wrap(angle + theta))
 
 
+def _rings(geom: BaseGeometry) -> list[np.ndarray]:
+    return [np.asarray(r.coords, dtype=float) for p in as_multipolygon(geom).geoms
+            for r in (p.exterior, *p.interiors)]
+
+
 def check_geometry(lit: BaseGeometry, sheet: Polygon, material: Material, *,
                    director_rad: float = 0.0, angle_tol_deg: float = ANGLE_TOL_DEG,
                    mismatch_tol: float = MISMATCH_TOL,
-                   min_length_mm: float = MIN_LENGTH_MM) -> CheckResult:
+                   min_length_mm: float = MIN_LENGTH_MM, source: str = "geometry") -> CheckResult:
     """Judge every interface of ``lit`` within ``sheet`` against ``material``.
 
     A segment offends when its angle error exceeds ``angle_tol_deg`` (deg) or its
-    mismatch exceeds ``mismatch_tol`` (dimensionless).
+    mismatch exceeds ``mismatch_tol`` (dimensionless).  Every edge of every lit polygon
+    is measured, or none is: geometry with a coordinate that is not finite or lies
+    beyond the bound of :func:`maskgen.measurable.check_measurable`, or any measure
+    that comes out non-finite, raises instead of being judged on what is left.
+
+    Raises
+    ------
+    UnmeasurableError
+        ``"could not measure: <source>: ..."``; a check never passes such geometry.
     """
     for name, value, lo, hi in (("angle_tol_deg", angle_tol_deg, 0.0, 90.0),
                                 ("mismatch_tol", mismatch_tol, 0.0, 1.0),
                                 ("min_length_mm", min_length_mm, 0.0, 1e3)):
         if not (math.isfinite(value) and lo <= value <= hi):
             raise MaskgenError(f"{name}={value!r} must be in [{lo:g}, {hi:g}]")
+    if not isinstance(sheet, Polygon) or sheet.is_empty:
+        raise unmeasurable(source, "the sheet is not a non-empty polygon")
+    check_measurable(_rings(lit), [np.asarray(sheet.exterior.coords, float)], source)
     size = max(sheet.bounds[2] - sheet.bounds[0], sheet.bounds[3] - sheet.bounds[1])
-    segs = interface_segments(lit, sheet, 1e-9 * size)
-    vec = segs[:, 1] - segs[:, 0]
-    length = np.hypot(vec[:, 0], vec[:, 1])
+    try:
+        with np.errstate(over="raise", invalid="raise", divide="ignore"):
+            segs = interface_segments(lit, sheet, 1e-9 * size)
+            vec = segs[:, 1] - segs[:, 0]
+            length = np.hypot(vec[:, 0], vec[:, 1])
+    except (FloatingPointError, shapely.errors.GEOSException) as exc:
+        raise unmeasurable(source, f"the interface geometry overflows ({exc})") from None
     short = length < min_length_mm
     segs, vec, length = segs[~short], vec[~short], length[~short]
     c, s = math.cos(director_rad), math.sin(director_rad)
@@ -133,6 +155,10 @@ def check_geometry(lit: BaseGeometry, sheet: Polygon, material: Material, *,
     theta = material.theta_rad
     err = np.degrees(_angle_error(angle, theta))
     mismatch = material.length_mismatch(local) if len(local) else np.zeros(0)
+    finite = np.isfinite(length) & np.isfinite(err) & np.isfinite(mismatch)
+    if not finite.all():
+        raise unmeasurable(source, f"{int((~finite).sum())} of {len(length)} interface "
+                                   "segments give a length, angle or mismatch that is not finite")
     offender = (err > angle_tol_deg) | (mismatch > mismatch_tol)
     n_off = int(offender.sum())
     if len(length) == 0:

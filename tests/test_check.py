@@ -73,3 +73,16 @@ def test_short_segments_ignored_and_counted():
     lit = Polygon([(0, 0), (5, 0.0), (5, 1e-4), (5.0005, 5), (0, 5)])
     res = check_geometry(lit, box(-10, -10, 10, 10), m, min_length_mm=1e-3)
     assert res.ignored_short == 1
+
+
+def test_geometry_that_cannot_be_measured_is_refused():
+    from maskgen.errors import UnmeasurableError
+
+    bowtie = Polygon([(10, 10), (30, 30), (30, 10), (10, 30)])
+    sheet = box(0, 0, 40, 40)
+    assert not check_geometry(bowtie, sheet, Material(0.8)).success
+    far = Polygon([(1e300, 1e300), (2e300, 1e300), (1e300, 2e300)])
+    with pytest.raises(UnmeasurableError, match="could not measure: geometry: a lit vertex"):
+        check_geometry(bowtie.union(far), sheet, Material(0.8))
+    with pytest.raises(UnmeasurableError, match="spans"):
+        check_geometry(bowtie, box(0, 0, 1e5, 1e5), Material(0.8))

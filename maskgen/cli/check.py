@@ -52,10 +52,14 @@ def check(ctx, file, lam_par, nu, angle_tol, mismatch_tol, min_length, json_out,
             raise MaskgenError(f"{path} carries no maskgen metadata: give --lambda (> 0)")
     if nu is None:
         nu = material_meta.get("nu", 0.5)
-    director_deg = float((meta or {}).get("director_deg", 0.0)) if isinstance(meta, dict) else 0.0
+    director_deg = (meta or {}).get("director_deg", 0.0) if isinstance(meta, dict) else 0.0
+    if isinstance(director_deg, bool) or not isinstance(director_deg, (int, float)) or not (
+            math.isfinite(director_deg) and -360 <= director_deg <= 360):
+        raise FileFormatError(f"{path}: director_deg={director_deg!r} in the metadata must be "
+                              "a number of degrees in [-360, 360]")
     result = check_geometry(lit, sheet, Material(lam_par, nu), director_rad=math.radians(director_deg),
                             angle_tol_deg=angle_tol, mismatch_tol=mismatch_tol,
-                            min_length_mm=min_length)
+                            min_length_mm=min_length, source=str(path))
     click.echo(f"{path}: lambda_par={lam_par:g} nu={nu:g} theta={result.theta_deg:.4f} deg")
     click.echo(f"  {result.message}")
     if result.ignored_short:

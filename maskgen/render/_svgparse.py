@@ -26,6 +26,8 @@ UNIT_MM = {"": PX_MM, "px": PX_MM, "mm": 1.0, "cm": 10.0, "in": 25.4, "pt": 25.4
            "pc": 25.4 / 6, "q": 0.25}
 SKIP = {"defs", "clipPath", "mask", "symbol", "marker", "pattern", "metadata", "title",
         "desc", "style", "script", "text"}
+#: Elements that draw something this parser does not turn into shapes.
+UNREAD = {"use", "text", "image", "foreignObject"}
 ARITY = {"m": 2, "l": 2, "h": 1, "v": 1, "c": 6, "s": 4, "q": 4, "t": 2, "a": 7, "z": 0}
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 _LENGTH = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-zA-Z%]*)\s*$")
@@ -46,9 +48,14 @@ class Shape:
 
 @dataclass(frozen=True)
 class SvgDocument:
+    """Shapes read, the page height, the root, and what draws but was not read:
+    ``unread`` holds ``(description, layers)`` for ``use``, ``text``, ``image`` and
+    ``foreignObject`` elements and for clipped or masked elements."""
+
     shapes: tuple[Shape, ...]
     height_mm: float | None
     root: ET.Element
+    unread: tuple[tuple[str, frozenset[str]], ...] = ()
 
 
 def local(tag: str) -> str:
@@ -320,25 +327,34 @@ def parse_svg(data: bytes, tolerance_mm: float = 1e-3, source: str = "SVG") -> S
         raise FileFormatError(f"{source}: root element is <{local(root.tag)}>, not <svg>")
     top, height = _viewport(root)
     shapes: list[Shape] = []
+    unread: list[tuple[str, frozenset[str]]] = []
 
     def walk(el: ET.Element, ctm: np.ndarray, layers: frozenset[str]) -> None:
         tag = local(el.tag)
-        if tag in SKIP or _hidden(el):
+        if _hidden(el):
             return
-        ctm = ctm @ parse_transform(el.get("transform"))
         if tag == "g":
             names = {v.strip().lower() for v in (el.get("id"), el.get(INKSCAPE_LABEL)) if v}
             layers = layers | names
+        if tag in UNREAD:
+            unread.append((f"<{tag}>", layers))
+        if tag in SKIP or tag in UNREAD:
+            return
+        style = el.get("style", "").replace(" ", "")
+        if el.get("clip-path") or el.get("mask") or "clip-path:" in style or "mask:" in style:
+            unread.append((f"a clipped or masked <{tag}>", layers))
+        ctm = ctm @ parse_transform(el.get("transform"))
         scale = float(np.linalg.svd(ctm[:2, :2], compute_uv=False).max())
         if scale > 0:
             for pts, closed in _element_subpaths(el, tag, tolerance_mm / scale):
-                mm = pts @ ctm[:2, :2].T + ctm[:2, 2]
+                with np.errstate(all="ignore"):  # 1e999 reads as inf; the reader refuses it
+                    mm = pts @ ctm[:2, :2].T + ctm[:2, 2]
                 shapes.append(Shape(mm, closed, layers))
         for child in el:
             walk(child, ctm, layers)
 
     walk(root, top, frozenset())
-    return SvgDocument(tuple(shapes), height, root)
+    return SvgDocument(tuple(shapes), height, root, tuple(unread))
 
 
 def metadata_text(root: ET.Element, key: str) -> str | None:

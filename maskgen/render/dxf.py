@@ -32,9 +32,11 @@ from maskgen.errors import FileFormatError
 from maskgen.layout import Layout
 from maskgen.render._annotate import annotate
 from maskgen.render._frame import Page, dumps, file_metadata, loads, unmirror_axis
+from maskgen.measurable import check_measurable, unmeasurable
 from maskgen.render._polygons import (mirror_points, mirror_x, polygon_rings,
                                       rings_to_multipolygon, single_polygon, split_holes)
 from maskgen.render.options import RenderOptions, Tone
+from maskgen.render.formats import Format, register_format
 
 APPID = "MASKGEN"
 LAYER_COLOURS = {"SHEET": 8, "LIT": 3, "MARKS": 5, "LABELS": 4, "DRAWN": 7, "META": 9}
@@ -244,22 +246,52 @@ def read_dxf(source: str | os.PathLike | bytes, *, tolerance_mm: float = 1e-4
     axis = unmirror_axis(meta, name)
     msp = doc.modelspace()
     on_layer = {}
+    unread: list[str] = []
     for e in msp:
+        layer = e.dxf.layer.upper()
         if e.dxftype() in CURVES:
-            on_layer.setdefault(e.dxf.layer.upper(), []).append(e)
+            on_layer.setdefault(layer, []).append(e)
+        elif layer == "LIT":
+            unread.append(e.dxftype())
+        elif e.dxftype() == "INSERT" and _block_has_lit(doc, e):
+            unread.append("INSERT of a block holding LIT entities")
+    flat_lit = [(e, _flatten(e, tolerance_mm / scale)) for e in on_layer.get("LIT", [])]
+    unread += [e.dxftype() + ("" if f is None else " (open)") for e, f in flat_lit
+               if f is None or not f[1]]
+    if unread:
+        raise unmeasurable(name, f"the LIT layer holds {len(unread)} entit(y/ies) maskgen does "
+                                 f"not read as closed geometry ({', '.join(sorted(set(unread)))}); "
+                                 "draw lit regions as closed polylines")
+    rings = [f[0] * scale for _, f in flat_lit]
+    sheet_rings = [f[0] * scale for e in on_layer.get("SHEET", [])
+                   if (f := _flatten(e, tolerance_mm / scale)) and f[1]]
+    check_measurable(rings, sheet_rings, name)
     lit_entities = [e for e in on_layer.get("LIT", []) if e.dxftype() == "POLYLINE" and e.is_closed]
     lit = _tagged_lit(lit_entities, scale, name) if meta and lit_entities else None
     if lit is None:
-        rings = [f[0] * scale for e in on_layer.get("LIT", [])
-                 if (f := _flatten(e, tolerance_mm / scale)) and f[1]]
         if not rings:
             raise FileFormatError(f"{name}: no closed polyline on a layer named LIT")
         lit = rings_to_multipolygon(rings, name)
-    sheet_rings = [f[0] * scale for e in on_layer.get("SHEET", [])
-                   if (f := _flatten(e, tolerance_mm / scale)) and f[1]]
     sheet = (single_polygon(rings_to_multipolygon(sheet_rings, name), name) if sheet_rings
              else box(*lit.bounds))
     return mirror_x(sheet, axis), mirror_x(lit, axis), meta
+
+
+def _block_has_lit(doc, insert) -> bool:
+    """Whether the block an INSERT places holds entities on LIT (any nesting depth)."""
+    seen = set()
+
+    def holds(block_name: str) -> bool:
+        if block_name in seen:
+            return False
+        seen.add(block_name)
+        block = doc.blocks.get(block_name)
+        if block is None:
+            return False
+        return any(e.dxf.layer.upper() == "LIT" or
+                   (e.dxftype() == "INSERT" and holds(e.dxf.name)) for e in block)
+
+    return holds(insert.dxf.name)
 
 
 def read_dxf_paths(source: str | os.PathLike | bytes, *, tolerance_mm: float = 1e-3,
@@ -296,3 +328,7 @@ def read_dxf_paths(source: str | os.PathLike | bytes, *, tolerance_mm: float = 1
             out.append(mirror_points(flat[0] * scale, axis))
     return out
 
+
+
+register_format(Format("dxf", (".dxf",), dxf_bytes, read=read_dxf, read_curves=read_dxf_paths,
+                       description="DXF R12, mm, layers per region"))

@@ -19,7 +19,9 @@ from __future__ import annotations
 
 import os
 import re
+import sys
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -32,9 +34,11 @@ from maskgen.errors import FileFormatError
 from maskgen.layout import Layout, as_multipolygon
 from maskgen.render._annotate import annotate
 from maskgen.render._frame import Page, dumps, file_metadata, loads, unmirror_axis
+from maskgen.measurable import check_measurable, unmeasurable
 from maskgen.render._polygons import (mirror_points, mirror_x, single_polygon, split_holes,
                                       union_pieces)
 from maskgen.render.options import RenderOptions, Tone
+from maskgen.render.formats import Format, register_format
 
 SHEET, LIT, MARKS, LABELS, DRAWN, META = 1, 2, 3, 4, 10, 63
 UM_PER_MM = 1000.0
@@ -111,10 +115,36 @@ def _library(source: str | os.PathLike | bytes) -> tuple[gdstk.Library, str]:
     name = os.fspath(source)
     if not Path(name).is_file():
         raise FileFormatError(f"{name}: no such GDSII file")
+    with _c_stderr() as said:
+        try:
+            return gdstk.read_gds(name), name
+        except (RuntimeError, OSError, ValueError) as exc:
+            error = exc
+    detail = " ".join(said()).replace("[GDSTK] ", "").strip() or str(error)
+    raise FileFormatError(f"{name}: not a readable GDSII file ({detail})") from None
+
+
+@contextmanager
+def _c_stderr():
+    """Capture what C code writes to file descriptor 2 (gdstk prints ``[GDSTK] ...``
+    lines there), so a read error is one line of ours; yields a function returning
+    the captured lines."""
+    lines: list[str] = []
+    sys.stderr.flush()
     try:
-        return gdstk.read_gds(name), name
-    except (RuntimeError, OSError, ValueError) as exc:
-        raise FileFormatError(f"{name}: not a readable GDSII file ({exc})") from None
+        saved = os.dup(2)
+    except OSError:  # no stderr to protect
+        yield lambda: lines
+        return
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield lambda: lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            lines.extend(sink.read().decode("utf-8", "replace").splitlines())
 
 
 def read_gds(source: str | os.PathLike | bytes) -> tuple[Polygon, MultiPolygon, dict]:
@@ -135,6 +165,11 @@ def read_gds(source: str | os.PathLike | bytes) -> tuple[Polygon, MultiPolygon, 
     if not cells:
         raise FileFormatError(f"{name}: the GDSII library has no cells")
     cell = max(cells, key=lambda c: len(c.get_polygons()))
+    others = [c.name for c in cells
+              if c is not cell and any(p.layer == LIT for p in c.get_polygons())]
+    if others:
+        raise unmeasurable(name, f"top cells {cell.name}, {', '.join(others)} all hold lit "
+                                 f"(layer {LIT}) polygons; a mask file has one top cell")
     mm = lib.unit * 1e3  # file user unit in mm
     parts: list[tuple[int, str]] = []
     for label in cell.get_labels():
@@ -143,13 +178,15 @@ def read_gds(source: str | os.PathLike | bytes) -> tuple[Polygon, MultiPolygon, 
             parts.append((int(match.group(1)), label.text[match.end():]))
     meta = loads("".join(t for _, t in sorted(parts)), name) if parts else {}
     axis = unmirror_axis(meta, name)
-    by_layer: dict[int, list[Polygon]] = {}
+    rings: dict[int, list[np.ndarray]] = {}
     for poly in cell.get_polygons():
         pts = np.asarray(poly.points, dtype=float) * mm
         if len(pts) >= 3:
-            by_layer.setdefault(poly.layer, []).append(Polygon(pts))
-    if not by_layer.get(LIT):
+            rings.setdefault(poly.layer, []).append(pts)
+    if not rings.get(LIT):
         raise FileFormatError(f"{name}: no polygons on layer {LIT} (lit)")
+    check_measurable(rings[LIT], rings.get(SHEET, []), name)
+    by_layer = {layer: [Polygon(r) for r in rs] for layer, rs in rings.items()}
     lit = _region(by_layer[LIT])
     sheet = (single_polygon(_region(by_layer[SHEET]), name) if by_layer.get(SHEET)
              else box(*lit.bounds))
@@ -161,3 +198,7 @@ def _region(polys: list[Polygon]) -> MultiPolygon:
     other tools are repaired into polygons with holes first."""
     fixed = [p if p.is_valid else shapely.make_valid(p) for p in polys]
     return union_pieces(g for f in fixed for g in as_multipolygon(f).geoms)
+
+
+register_format(Format("gds", (".gds", ".gds2", ".gdsii"), gds_bytes, read=read_gds,
+                       description="GDSII, database unit 1 nm, layers per region"))

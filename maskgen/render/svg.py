@@ -32,9 +32,11 @@ from maskgen.layout import Layout
 from maskgen.render._annotate import annotate
 from maskgen.render._frame import (Page, PageTransform, dumps, file_metadata, loads,
                                    unmirror_axis)
+from maskgen.measurable import check_measurable, unmeasurable
 from maskgen.render._polygons import polygon_rings, rings_to_multipolygon, single_polygon
 from maskgen.render._svgparse import metadata_text, parse_svg
 from maskgen.render.options import RenderOptions, Tone
+from maskgen.render.formats import Format, register_format
 
 LAYERS = ("sheet", "lit", "marks", "labels")
 NAMESPACE = "urn:maskgen:metadata:1"
@@ -187,13 +189,23 @@ def read_svg(source: str | os.PathLike | bytes, *, tolerance_mm: float = 1e-4
     data, name = _load(source)
     doc = parse_svg(data, tolerance_mm, name)
     transform, meta = _frame(doc, name)
+    unread = [what for what, layers in doc.unread if "lit" in layers]
+    if unread:
+        raise unmeasurable(name, f"the lit layer holds {len(unread)} element(s) maskgen does "
+                                 f"not read as geometry ({', '.join(sorted(set(unread)))}); "
+                                 "draw lit regions as closed paths")
     found = set().union(*(s.layers for s in doc.shapes)) if doc.shapes else set()
     if "lit" not in found:
         raise FileFormatError(f"{name}: no shapes in a layer with id or inkscape:label 'lit'")
+    n_open = sum(1 for s in doc.shapes if "lit" in s.layers and not s.closed)
+    if n_open:
+        raise unmeasurable(name, f"the lit layer holds {n_open} open path(s) or line(s); "
+                                 "lit regions are closed shapes (end each path with Z)")
     rings = [transform.from_page(s.points) for s in doc.shapes if "lit" in s.layers and s.closed]
-    lit = rings_to_multipolygon(rings, name)
     sheet_rings = [transform.from_page(s.points) for s in doc.shapes
                    if "sheet" in s.layers and s.closed]
+    check_measurable(rings, sheet_rings, name)
+    lit = rings_to_multipolygon(rings, name)
     if sheet_rings:
         sheet = single_polygon(rings_to_multipolygon(sheet_rings, name), name)
     elif not lit.is_empty:
@@ -231,3 +243,7 @@ def read_svg_paths(source: str | os.PathLike | bytes, *, tolerance_mm: float = 1
     wanted = None if layer is None else layer.strip().lower()
     return [transform.from_page(s.points) for s in doc.shapes
             if wanted is None or wanted in s.layers]
+
+
+register_format(Format("svg", (".svg",), svg_bytes, read=read_svg, read_curves=read_svg_paths,
+                       description="SVG at true size (mm), layers sheet/lit/annotations"))

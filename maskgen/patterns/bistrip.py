@@ -30,6 +30,10 @@ from maskgen.material import Material
 from maskgen.patterns._checks import positive_count, positive_length
 
 
+#: Most zig-zag teeth across a strip, by --teeth or --pitch (100,000 took 63 s).
+MAX_TEETH = 10_000
+
+
 def zigzag_join(width: float, pitch: float, gamma: float) -> np.ndarray:
     """Vertices ``(K, 2) float64`` of a zig-zag from y = -width/2 to +width/2 about x = 0.
 
@@ -82,8 +86,12 @@ def bistrip(*, lam_par: float = 0.9, nu: float = 0.5, width: float = 40.0,
         raise PatternError(f"lit_side={lit_side!r} must be 'right' or 'left'")
     if pitch is not None:
         pitch = positive_length("pitch", pitch, upper=span_y)  # at most one tooth across
+        if span_y / pitch > MAX_TEETH * (1 + 1e-9):  # the cap --teeth has, also for --pitch
+            raise PatternError(f"pitch={pitch:g} mm gives {span_y / pitch:.3g} teeth across "
+                               f"height={span_y:g} mm; at most {MAX_TEETH} (pitch >= "
+                               f"{span_y / MAX_TEETH:g} mm)")
     else:
-        teeth = positive_count("teeth", 4 if teeth is None else teeth, upper=10_000)
+        teeth = positive_count("teeth", 4 if teeth is None else teeth, upper=MAX_TEETH)
         pitch = span_y / teeth
     gamma = material.gamma
     sheet = box(-span_x / 2, -span_y / 2, span_x / 2, span_y / 2)

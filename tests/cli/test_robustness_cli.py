@@ -31,3 +31,12 @@ def test_nan_nu_says_not_finite(run):
     assert res.exit_code == 2
     line = error_line(res)
     assert "not a finite number" in line and "nu < 0" not in line
+
+
+@pytest.mark.parametrize("pitch", ["1e-4", "1e-6", "1e-9"])
+def test_bistrip_pitch_keeps_the_teeth_cap(run, pitch):
+    # 1e-4 wrote 100,000 teeth in 63 s, 1e-6 grew past 5.5 GB, 1e-9 died in MemoryError
+    res = run("bistrip", "--pitch", pitch, "--out", "b.svg")
+    assert res.exit_code == 2
+    line = error_line(res)
+    assert "at most 10000 (pitch >= 0.001 mm)" in line and not Path("b.svg").exists()

@@ -280,7 +280,13 @@ def calibrate(ctx, device, boards, photos, targets, lens_targets, target_corners
     check_positive("--target-square", target_square_mm, "mm")
     check_positive("--camera-mm-per-px", camera_mm_per_px, "mm per px")
     tx, ty = parse_corners(target_corners, "--target-corners")
-    if (boards or photos) or (targets or lens_targets):
+    if (targets or lens_targets) and not photos:
+        raise click.UsageError("--target and --lens-target place the camera for --photo: give "
+                               "--photo (with --board) too")
+    if camera_mm_per_px is not None and not photos:
+        raise click.UsageError("--camera-mm-per-px places the camera for --photo: give --photo "
+                               "(with --board) too")
+    if boards or photos:
         pairs_bp = pair_boards(boards, photos)
         if not targets and camera_mm_per_px is None:
             raise click.UsageError("--photo needs --target (with --target-square) or "
@@ -291,8 +297,6 @@ def calibrate(ctx, device, boards, photos, targets, lens_targets, target_corners
             raise click.UsageError("--target needs --target-square (printed square side, mm)")
     else:
         pairs_bp = []
-    if lens_targets and not targets and camera_mm_per_px is None:
-        raise click.UsageError("--lens-target needs --target or --camera-mm-per-px")
     out = check_writable(out, force)
     dev = resolve_device(device)
     target_board = Checkerboard(tx, ty, float(target_square_mm)) if target_square_mm else None

@@ -28,8 +28,10 @@ import numpy as np
 from maskgen.disk import _checks
 from maskgen.disk._base import TargetBase
 from maskgen.disk.profile import Profile
+from maskgen.disk.registry import DiskTarget, profile_target, register_target
 from maskgen.errors import DesignError
 from maskgen.material import NU_LCE
+from maskgen.params import Name, named_error
 
 __all__ = ["Target", "UniformCone", "SphereCap", "TruncatedCone", "Cylinder", "NegativeK",
            "Profile"]
@@ -256,3 +258,31 @@ class NegativeK(TargetBase):
         u_e = self.embedding_limit / a
         prod = np.sinh(u_e + u) * np.sinh(u_e - u)
         return self.inner_radius / a * np.sqrt(np.clip(prod, 0.0, None))
+
+
+def _cone(v: dict) -> UniformCone:
+    if (v["lambda_par"] is None) == (v["sin_alpha"] is None):
+        raise named_error(DesignError, "disk cone needs exactly one of {} and {}",
+                          Name("lambda_par"), Name("sin_alpha"))
+    return UniformCone(lam_par=v["lambda_par"], sin_alpha=v["sin_alpha"], nu=v["nu"])
+
+
+# the order here is the order commands and messages list the targets in
+register_target(DiskTarget("cone", _cone, uses=("lambda_par", "sin_alpha"),
+                           summary="cone (--lambda or --sin-alpha)"))
+register_target(DiskTarget("sphere", lambda v: SphereCap(curvature_radius=v["curvature_radius"]),
+                           uses=("curvature_radius",), needs=("curvature_radius",),
+                           summary="sphere (--curvature-radius)"))
+register_target(DiskTarget("cylinder", lambda v: Cylinder(inner_radius=v["hole"]), annulus=True,
+                           summary="cylinder (annulus: --hole)"))
+register_target(DiskTarget("truncated-cone",
+                           lambda v: TruncatedCone(inner_radius=v["hole"], sin_alpha=v["sin_alpha"]),
+                           uses=("sin_alpha",), needs=("sin_alpha",), annulus=True,
+                           summary="truncated-cone (annulus: --hole, --sin-alpha)"))
+register_target(DiskTarget("negative-k",
+                           lambda v: NegativeK(inner_radius=v["hole"],
+                                               curvature_radius=v["curvature_radius"]),
+                           uses=("curvature_radius",), needs=("curvature_radius",), annulus=True,
+                           summary="negative-k (annulus: --hole, --curvature-radius)"))
+register_target(DiskTarget("profile", profile_target, uses=("profile", "columns"),
+                           summary="profile (a CSV, rho,psi or r,z in mm)"))

@@ -27,7 +27,9 @@ from shapely.geometry import Polygon, box
 from maskgen.errors import PatternError
 from maskgen.layout import Layout, find_tips
 from maskgen.material import Material
+from maskgen.params import Param
 from maskgen.patterns._checks import positive_count, positive_length
+from maskgen.patterns.registry import Pattern, material_params, register, sheet_params
 
 
 #: Most zig-zag teeth across a strip, by --teeth or --pitch (100,000 took 63 s).
@@ -128,3 +130,27 @@ def bistrip(*, lam_par: float = 0.9, nu: float = 0.5, width: float = 40.0,
     return Layout(name="bistrip", sheet=sheet, lit=lit, material=material,
                   params=params, predictions=predictions, tips=tips,
                   compatible=(join == "zigzag" or math.isinf(gamma)), notes=notes)
+
+
+def _prepare(v: dict, given: frozenset) -> dict:
+    """``size`` sets whichever of width and height was not given."""
+    width = v["size"] if v["size"] is not None and "width" not in given else v["width"]
+    height = v["size"] if v["size"] is not None and "height" not in given else v["height"]
+    return {"lam_par": v["lambda_par"], "nu": v["nu"], "width": width, "height": height,
+            "join": v["join"], "teeth": v["teeth"], "pitch": v["pitch"], "lit_side": v["lit_side"]}
+
+
+register(Pattern(
+    "bistrip", bistrip,
+    (*material_params(), *sheet_params(None, 40.0, 10.0),
+     Param("join", str, "zigzag", choices=("zigzag", "straight"), help="Join shape."),
+     Param("teeth", int, 4, low=1, high=10_000, help="Whole zig-zag teeth across the strip."),
+     Param("pitch", float, None, unit="mm", low=0, low_open=True,
+           help="Tooth pitch along y, mm (overrides --teeth)."),
+     Param("lit_side", str, "right", choices=("right", "left"),
+           help="Which half is lit (x > 0 or x < 0).")),
+    summary="Bi-strip: a strip (width along the director, height across) lit on one side of "
+            "a join. The zig-zag join at +-theta is compatible; the straight join is not "
+            "(built for comparison and labelled INCOMPATIBLE).",
+    example="maskgen bistrip --lambda 0.8 --width 40 --height 10 --teeth 4 --out output/bistrip.svg",
+    prepare=_prepare))

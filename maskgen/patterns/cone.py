@@ -29,7 +29,9 @@ from shapely.ops import unary_union
 from maskgen.errors import PatternError
 from maskgen.layout import Layout, as_multipolygon, find_tips
 from maskgen.material import Material
+from maskgen.params import Param
 from maskgen.patterns._checks import positive_count, positive_length
+from maskgen.patterns.registry import Pattern, material_params, register, sheet_params
 
 
 def _sheet_dims(size: float, width: float | None, height: float | None) -> tuple[float, float]:
@@ -209,3 +211,39 @@ def expected_array_tips(layout: Layout) -> list[tuple[float, float, float]]:
     # a corner reached from four cells was counted by two cells on the same border
     tips.update(kinks)
     return sorted(((x, y, a) for (x, y), a in tips.items()), key=lambda t: (t[1], t[0]))
+
+
+def _cell_length(layout: Layout) -> float:
+    """Half the smaller side of one cell, mm: the scale a cone tip's shape lives on."""
+    p = layout.params
+    return 0.5 * min(p["width_mm"] / p.get("nx", 1), p["height_mm"] / p.get("ny", 1))
+
+
+def _isometry(layout: Layout, xy: np.ndarray) -> np.ndarray:
+    from maskgen.isometry import isometric_shape
+
+    return isometric_shape(layout, xy)
+
+
+_COUNT = dict(kind=int, low=1, high=200)
+register(Pattern(
+    "cone", cone, (*material_params(), *sheet_params(20.0)),
+    summary="Cone: four rays at +-theta from the centre; the wedges containing the y axis "
+            "are lit and close up into a cone tip (angular deficit Omega).",
+    example="maskgen cone --lambda 0.9 --size 20 --out output/cone.svg --out output/cone.png",
+    isometry=_isometry, seed_name="pyramid", smooth_start=True, scene_length=_cell_length,
+    apex=True))
+register(Pattern(
+    "anticone", anticone, (*material_params(), *sheet_params(20.0)),
+    summary="Anti-cone: the dual of the cone; the wedges containing the x axis are lit and "
+            "open up into a saddle-like tip (angular surplus Omega).",
+    example="maskgen anticone --lambda 0.8 --size 20 --out output/anticone.dxf",
+    isometry=_isometry, seed_name="saddle", smooth_start=True, scene_length=_cell_length))
+register(Pattern(
+    "array", array, (*material_params(), *sheet_params(40.0),
+                     Param("nx", default=2, help="Cells along x.", **_COUNT),
+                     Param("ny", default=2, help="Cells along y.", **_COUNT)),
+    summary="Array: nx x ny cone cells tiling the sheet; the +-theta lines run on across "
+            "cells, giving cone tips at cell centres and anti-cone tips where the lines kink.",
+    example="maskgen array --lambda 0.8 --size 40 --nx 3 --ny 2 --out output/array.svg",
+    isometry=_isometry, seed_name="pyramid", scene_length=_cell_length))

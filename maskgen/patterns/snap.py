@@ -24,7 +24,9 @@ from shapely.ops import split
 from maskgen.errors import GeometryError, PatternError
 from maskgen.layout import Layout, as_multipolygon, find_tips
 from maskgen.material import Material
+from maskgen.params import Param
 from maskgen.patterns._checks import positive_length
+from maskgen.patterns.registry import Pattern, material_params, register, sheet_params
 
 
 @dataclass(frozen=True)
@@ -313,3 +315,55 @@ def snap(points: Sequence[Sequence[float]], *, lam_par: float = 0.9, nu: float =
     }
     return Layout(name="snap", sheet=sheet, lit=lit, material=material, params=params,
                   predictions=predictions, tips=find_tips(lit, sheet, material))
+
+
+def _prepare(v: dict, given: frozenset) -> dict:
+    """The curve from ``points`` or ``input``; the sheet from ``sheet`` or size/width/height
+    (centred on the curve's bounding box)."""
+    from maskgen.patterns.curves import curve_from
+
+    curve = curve_from(v["points"], v["input"], v["path_index"])
+    bounds = v["sheet"]
+    if isinstance(bounds, str):
+        try:
+            bounds = tuple(float(b) for b in bounds.split(","))
+        except ValueError:
+            raise PatternError(f"sheet={v['sheet']!r} must be 'x0,y0,x1,y1' in mm") from None
+    if bounds is not None and len(bounds) != 4:
+        raise PatternError(f"sheet={v['sheet']!r} must be 'x0,y0,x1,y1' in mm")
+    if bounds is None and any(v[k] is not None for k in ("size", "width", "height")):
+        w = v["width"] if v["width"] is not None else v["size"]
+        h = v["height"] if v["height"] is not None else v["size"]
+        if w is None or h is None:
+            raise PatternError("snap: give --size, or both --width and --height (mm)")
+        cx, cy = (curve.min(axis=0) + curve.max(axis=0)) / 2
+        bounds = (cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2)
+    return {"points": curve, "lam_par": v["lambda_par"], "nu": v["nu"], "tooth": v["tooth"],
+            "closed": v["closed"], "sheet_bounds": bounds, "lit_side": v["lit_side"],
+            "corner_deg": v["corner_deg"]}
+
+
+register(Pattern(
+    "snap", snap,
+    (*material_params(),
+     Param("points", object, None, metavar="'x,y x,y ...'",
+           help="The curve as 'x,y x,y ...' in mm (or, in Python and templates, [x, y] pairs)."),
+     Param("input", str, None, metavar="FILE",
+           help="Curve file: .svg (path/polyline/line), .dxf (polylines, lines), .csv (x,y mm)."),
+     Param("path_index", int, 0, low=0, high=100_000, help="Which path of --input to use."),
+     Param("tooth", float, 1.0, unit="mm", low=0, low_open=True, high=10_000.0,
+           help="Longest zig-zag tooth along the curve, mm: smaller strays less."),
+     Param("closed", bool, None, flag="--closed/--open",
+           help="Treat the curve as a ring. [default: auto]"),
+     Param("lit_side", str, None, choices=("inside", "outside", "left", "right"),
+           help="Lit side: inside/outside a closed curve, left/right of an open one."),
+     Param("sheet", object, None, metavar="'x0,y0,x1,y1'",
+           help="Sheet rectangle 'x0,y0,x1,y1', mm."),
+     *sheet_params(None),
+     Param("corner_deg", float, 30.0, unit="deg", low=0, high=180,
+           help="Curve vertices turning more than this (deg) are kept as zig-zag stations.")),
+    summary="Snap a user interface curve to the nearest compatible zig-zag. A closed curve "
+            "lights its inside; an open one must cross the sheet and lights its left side. "
+            "The maximum deviation from the curve (mm) is reported.",
+    example="maskgen snap --lambda 0.8 --input curve.svg --tooth 0.5 --out output/snap.svg",
+    prepare=_prepare))

@@ -264,23 +264,35 @@ def _reseed_outliers(grid: np.ndarray, side: float) -> np.ndarray:
 
     The sector-based detector now and then returns one corner ~0.2 square sides off;
     ``cornerSubPix`` cannot recover from there (its window then sees a straight edge).
-    Each corner is predicted by a least-median homography of the lattice to its
-    neighbours within two rows and columns (lens distortion is smooth at that scale).
+    A cheap screen (median of the midpoints and linear extrapolations of the neighbours
+    along rows and columns) picks suspects; each suspect is predicted by a least-median
+    homography of the lattice to its neighbours within two rows and columns (lens
+    distortion is smooth at that scale) and moved there if it is still off.
     """
     ny, nx = grid.shape[:2]
+    pad = np.full((ny + 4, nx + 4, 2), np.nan)
+    pad[2:-2, 2:-2] = grid
+
+    def at(di, dj):
+        return pad[2 + di:2 + di + ny, 2 + dj:2 + dj + nx]
+
+    candidates = [0.5 * (at(0, -1) + at(0, 1)), 0.5 * (at(-1, 0) + at(1, 0)),
+                  2 * at(0, -1) - at(0, -2), 2 * at(0, 1) - at(0, 2),
+                  2 * at(-1, 0) - at(-2, 0), 2 * at(1, 0) - at(2, 0)]
+    screen = np.nanmedian(np.stack(candidates), axis=0)
+    suspect = np.linalg.norm(screen - grid, axis=-1) > RESEED_FRACTION * side
     out = grid.copy()
     a, b = np.mgrid[0:ny, 0:nx]
-    for i in range(ny):
-        for j in range(nx):
-            near = (np.abs(a - i) <= 2) & (np.abs(b - j) <= 2)
-            near[i, j] = False
-            src = np.column_stack([b[near], a[near]]).astype(np.float64)
-            m, _ = cv2.findHomography(src, grid[near], cv2.LMEDS)
-            if m is None:
-                continue
-            pred = apply_homography(m, np.array([j, i], dtype=np.float64))
-            if np.linalg.norm(pred - grid[i, j]) > RESEED_FRACTION * side:
-                out[i, j] = pred
+    for i, j in np.argwhere(suspect):
+        near = (np.abs(a - i) <= 2) & (np.abs(b - j) <= 2)
+        near[i, j] = False
+        src = np.column_stack([b[near], a[near]]).astype(np.float64)
+        m, _ = cv2.findHomography(src, grid[near], cv2.LMEDS)
+        if m is None:
+            continue
+        pred = apply_homography(m, np.array([j, i], dtype=np.float64))
+        if np.linalg.norm(pred - grid[i, j]) > RESEED_FRACTION * side:
+            out[i, j] = pred
     return out
 
 

@@ -21,17 +21,21 @@ from typing import Any, Mapping
 import numpy as np
 from shapely.geometry import MultiPolygon, Polygon
 
-from maskgen.errors import FileFormatError
 from maskgen.layout import Layout
-from maskgen.render.dxf import dxf_bytes, read_dxf, read_dxf_paths
-from maskgen.render.gds import gds_bytes, read_gds
+from maskgen.render import formats
+from maskgen.render.formats import Format, format_for_path, get_format, register_format
 from maskgen.render.options import OutputFormat, PngMode, RenderOptions, Tone
-from maskgen.render.png import png_bytes, png_image
-from maskgen.render.report import report_bytes, report_dict
-from maskgen.render.svg import read_svg, read_svg_paths, svg_bytes
+
+# importing a format module registers it (maskgen.render.formats); this order is the
+# order help texts and messages list the formats in
+from maskgen.render.svg import read_svg, read_svg_paths, svg_bytes  # noqa: E402, I001
+from maskgen.render.png import png_bytes, png_image  # noqa: E402
+from maskgen.render.dxf import dxf_bytes, read_dxf, read_dxf_paths  # noqa: E402
+from maskgen.render.gds import gds_bytes, read_gds  # noqa: E402
+from maskgen.render.report import report_bytes, report_dict  # noqa: E402
 
 __all__ = [
-    "OutputFormat", "PngMode", "RenderOptions", "Tone", "dxf_bytes", "gds_bytes",
+    "Format", "OutputFormat", "format_for_path", "formats", "get_format", "register_format", "PngMode", "RenderOptions", "Tone", "dxf_bytes", "gds_bytes",
     "png_bytes", "png_image", "provenance", "read_dxf", "read_dxf_paths", "read_gds",
     "read_interface_paths", "read_layout", "read_svg", "read_svg_paths", "render_bytes",
     "report_bytes", "report_dict", "svg_bytes",
@@ -44,8 +48,9 @@ def _html_bytes(layout: Layout, options: RenderOptions, provenance: Mapping[str,
     return layout_html(layout, options, provenance)
 
 
-_WRITERS = {OutputFormat.SVG: svg_bytes, OutputFormat.PNG: png_bytes,
-            OutputFormat.DXF: dxf_bytes, OutputFormat.GDS: gds_bytes, OutputFormat.HTML: _html_bytes}
+register_format(Format("html", (".html",), _html_bytes, mask=False,
+                       description="the design report: one self-contained offline HTML page",
+                       not_read="an HTML design report is not read back as geometry"))
 
 
 def provenance(layout: Layout, **extra: Any) -> dict:
@@ -63,43 +68,28 @@ def provenance(layout: Layout, **extra: Any) -> dict:
     return record
 
 
-def render_bytes(layout: Layout, fmt: OutputFormat, options: RenderOptions,
+def render_bytes(layout: Layout, fmt: OutputFormat | str | Format, options: RenderOptions,
                  provenance: Mapping[str, Any]) -> bytes:
-    """Render ``layout`` in format ``fmt`` (an :class:`OutputFormat` or its text)."""
-    return _WRITERS[OutputFormat(fmt)](layout, options, provenance)
+    """Render ``layout`` in format ``fmt`` (a registered name, :class:`OutputFormat` or
+    :class:`Format`)."""
+    return get_format(fmt).write(layout, options, provenance)
 
 
 def read_layout(path: str | os.PathLike) -> tuple[Polygon, MultiPolygon, dict]:
-    """``(sheet, lit, metadata)`` from an SVG, DXF or GDSII mask, by extension.
+    """``(sheet, lit, metadata)`` from a mask file (SVG, DXF, GDSII), by extension.
 
     Raises
     ------
     RenderError
-        For an extension that is not a mask format.
+        For an extension that is not a registered format.
     FileFormatError
-        For PNG (raster masks are not read back as geometry) or an unreadable file.
+        For a format whose geometry is not read back (PNG, the HTML report) or an
+        unreadable file.
     """
-    fmt = OutputFormat.from_path(path)
-    if fmt is OutputFormat.SVG:
-        return read_svg(path)
-    if fmt is OutputFormat.DXF:
-        return read_dxf(path)
-    if fmt is OutputFormat.GDS:
-        return read_gds(path)
-    if fmt is OutputFormat.HTML:
-        raise FileFormatError(f"{os.fspath(path)}: an HTML design report is not read back as "
-                              "geometry; read an SVG, DXF or GDS file")
-    raise FileFormatError(f"{os.fspath(path)}: PNG masks are raster images; read an SVG, "
-                          "DXF or GDS file for geometry")
+    return formats.read_layout(path)
 
 
 def read_interface_paths(path: str | os.PathLike, *, tolerance_mm: float = 1e-3
                          ) -> list[np.ndarray]:
     """Polylines ``(K, 2) float64`` mm (y up) from an SVG or DXF drawing, for ``snap``."""
-    fmt = OutputFormat.from_path(path)
-    if fmt is OutputFormat.SVG:
-        return read_svg_paths(path, tolerance_mm=tolerance_mm)
-    if fmt is OutputFormat.DXF:
-        return read_dxf_paths(path, tolerance_mm=tolerance_mm)
-    raise FileFormatError(f"{os.fspath(path)}: interface curves are read from .svg or .dxf "
-                          f"files, not .{fmt.value}")
+    return formats.read_curves(path, tolerance_mm=tolerance_mm)

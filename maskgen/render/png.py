@@ -21,6 +21,7 @@ from maskgen.render._frame import METADATA_KEY, Page, dumps, file_metadata, load
 from maskgen.render._polygons import polygon_rings
 from maskgen.render._raster import Edges, centre_bands, coverage_bands
 from maskgen.render.options import PngMode, RasterGrid, RenderOptions, Tone
+from maskgen.render.formats import Format, register_format
 
 
 def raster_grid(layout: Layout, options: RenderOptions) -> tuple[Page, RasterGrid]:
@@ -122,3 +123,8 @@ def read_png_metadata(source: str | bytes) -> dict:
     with Image.open(io.BytesIO(source) if isinstance(source, bytes) else source) as image:
         text = image.info.get(METADATA_KEY)
     return loads(text, "PNG") if text else {}
+
+
+register_format(Format("png", (".png",), png_bytes, read_metadata=read_png_metadata,
+                       description="PNG raster at true scale (DPI in the file), grey or 1-bit",
+                       not_read="PNG masks are raster images"))

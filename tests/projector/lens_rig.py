@@ -11,6 +11,7 @@ Rendering is split: :func:`render_clean` (the expensive part, done once per scen
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -33,11 +34,12 @@ def rotation(ax_deg: float = 0.0, ay_deg: float = 0.0, az_deg: float = 0.0) -> n
 
 @dataclass(frozen=True)
 class PinholeCamera:
-    """A camera above the sample plane (z = 0, x right, y up), looking down.
+    """A camera above the sample plane (z = 0, x right, y up), looking down at the origin.
 
     ``size`` (w, h) px; ``f_px`` focal length; ``principal`` offset of the principal
     point from the image centre, px; ``tilt_deg`` rotations about the camera's x, y, z
-    axes; ``height_mm`` above the origin (sets the scale, f / height px per mm);
+    axes; ``height_mm`` distance to the origin along the optical axis (sets the scale,
+    f / height px per mm);
     ``distortion`` k1, k2, p1, p2, k3.
     """
 
@@ -59,7 +61,7 @@ class PinholeCamera:
         """``(3, 3)`` plane -> ideal camera px (maskgen px) for a plane placed at
         ``X = board_rotation [x, y, 0] + board_origin`` (mm; identity: the sample plane)."""
         r_cam = rotation(*self.tilt_deg) @ np.diag([1.0, -1.0, -1.0])  # looking down, image y = -y
-        centre = np.array([0.0, 0.0, self.height_mm])
+        centre = -r_cam.T @ np.array([0.0, 0.0, self.height_mm])  # optical axis through the origin
         rb = np.asarray(board_rotation, float)
         ext = np.column_stack([r_cam @ rb[:, 0], r_cam @ rb[:, 1],
                                r_cam @ (np.asarray(board_origin, float) - centre)])
@@ -121,3 +123,33 @@ def true_error_px(mm_to_px_fit: np.ndarray, mm_to_px_true: np.ndarray, points_px
     mm = apply_homography(np.linalg.inv(mm_to_px_true), points_px)
     return np.linalg.norm(apply_homography(mm_to_px_fit, mm) - points_px, axis=1)
 
+
+
+#: Board positions of the small rig's photos.
+SMALL_POSITIONS = ("top-left", "bottom-right", "centre")
+
+
+@functools.lru_cache(maxsize=None)
+def small_rig(distortion: tuple = (-0.08, 0.03, 0.0, 0.0, 0.0)) -> dict:
+    """A fast rig for tests (800 x 600 camera, 320 x 240 orthogonal projector, 3 x 3
+    supersampling), rendered once per process: clean photos of the printed target
+    (9x6, 3.5 mm squares) and of boards at :data:`SMALL_POSITIONS`."""
+    from tests.projector.conftest import perspective, projected_radiance, small_device, target_radiance
+    from maskgen.projector.checkerboard import board_frame, projector_board
+
+    dev = small_device(320, 240, "orthogonal")
+    grid = dev.grid
+    pw, ph = grid.plane_size
+    mm_to_px = perspective(10.0, 2.0, (pw / 2 + 3.0, ph / 2 - 2.0), tilt=(4e-4, -3e-4))
+    camera = PinholeCamera(size=(800, 600), f_px=1300.0, principal=(6.0, -4.0),
+                           tilt_deg=(4.0, -3.0, 1.5), height_mm=65.0, distortion=distortion)
+    view = camera.view()
+    target = Checkerboard(9, 6, 3.5)
+    clean = {"target": render_clean(target_radiance(9, 6, 3.5), view, supersample=3)}
+    boards = {}
+    for pos in SMALL_POSITIONS:
+        boards[pos] = projector_board(grid, position=pos)
+        clean[pos] = render_clean(projected_radiance(grid, board_frame(grid, boards[pos]), mm_to_px),
+                                  view, supersample=3)
+    return {"device": dev, "grid": grid, "mm_to_px": mm_to_px, "camera": camera, "view": view,
+            "target": target, "boards": boards, "clean": clean}

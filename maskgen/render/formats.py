@@ -1,0 +1,146 @@
+"""The output-format registry: name -> writer, reader, extensions.
+
+Each format module registers itself at its end (``register_format(Format(...))``,
+meshio's ``register_format`` is the model); :mod:`maskgen.render` imports them in the
+order they are listed.  ``--out`` help, template ``formats``, the extension check, the
+readers and the all-patterns test come from here, so adding a format is one module
+plus the import that registers it.
+
+>>> from maskgen.render import formats
+>>> [f.name for f in formats.formats()]
+['svg', 'png', 'dxf', 'gds', 'html']
+>>> formats.format_for_path("mask.GDSII").name
+'gds'
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+from maskgen.errors import FileFormatError, RenderError
+
+#: ``write(layout, options, provenance) -> bytes``
+Writer = Callable[[Any, Any, Mapping[str, Any]], bytes]
+#: ``read(path or bytes) -> (sheet Polygon, lit MultiPolygon, metadata dict)``, mm, y up
+Reader = Callable[[Any], tuple]
+
+
+@dataclass(frozen=True)
+class Format:
+    """A registered output format.
+
+    Parameters
+    ----------
+    name : str
+        Short name (``"svg"``), as templates' ``formats = [...]`` list it.
+    extensions : tuple of str
+        File extensions, lower case with the dot; the first is the one written.
+    write : callable
+        ``(layout, RenderOptions, provenance) -> bytes``.
+    read : callable, optional
+        Geometry back from a file: ``path -> (sheet, lit, metadata)``.
+    read_metadata : callable, optional
+        The provenance a file carries, for formats whose geometry is not read back
+        (raster).
+    read_curves : callable, optional
+        ``(path, tolerance_mm=...) -> list of (K, 2) arrays``: interface curves drawn
+        in the format, for ``snap``.
+    description : str
+        One line for help and docs.
+    mask : bool
+        A mask a shop or exposure tool takes (False for the design report).
+    not_read : str
+        Why the geometry is not read back (for :func:`read_layout`'s message).
+    """
+
+    name: str
+    extensions: tuple[str, ...]
+    write: Writer
+    read: Reader | None = None
+    read_metadata: Callable[[Any], dict] | None = None
+    read_curves: Callable[..., list] | None = None
+    description: str = ""
+    mask: bool = True
+    not_read: str = ""
+
+    @property
+    def extension(self) -> str:
+        return self.extensions[0]
+
+
+_FORMATS: dict[str, Format] = {}
+
+
+def register_format(fmt: Format) -> Format:
+    """Add ``fmt`` (its name and extensions must be new); returns it."""
+    taken = {e for f in _FORMATS.values() for e in f.extensions}
+    if fmt.name in _FORMATS or taken & set(fmt.extensions):
+        raise ValueError(f"format {fmt.name!r} or one of {fmt.extensions} is registered already")
+    if not fmt.extensions or any(not e.startswith(".") or e != e.lower() for e in fmt.extensions):
+        raise ValueError(f"format {fmt.name!r}: extensions {fmt.extensions} must be '.lower'")
+    _FORMATS[fmt.name] = fmt
+    return fmt
+
+
+def formats(*, masks_only: bool = False) -> tuple[Format, ...]:
+    """Registered formats in registration order (``masks_only``: without the report)."""
+    return tuple(f for f in _FORMATS.values() if f.mask or not masks_only)
+
+
+def format_names() -> tuple[str, ...]:
+    return tuple(_FORMATS)
+
+
+def extensions() -> tuple[str, ...]:
+    """Every registered extension, in order: ``(".svg", ".png", ...)``."""
+    return tuple(e for f in _FORMATS.values() for e in f.extensions)
+
+
+def get_format(name: Any) -> Format:
+    """The format called ``name`` (a name, an :class:`OutputFormat` or a :class:`Format`)."""
+    if isinstance(name, Format):
+        return name
+    key = getattr(name, "value", name)
+    try:
+        return _FORMATS[key]
+    except (KeyError, TypeError):
+        raise RenderError(f"format={key!r} must be one of {', '.join(_FORMATS)}") from None
+
+
+def format_for_path(path: str | os.PathLike) -> Format:
+    """The format of ``path`` by its (case-insensitive) extension.
+
+    Raises
+    ------
+    RenderError
+        If the extension is not registered; the message lists those that are.
+    """
+    suffix = Path(path).suffix.lower()
+    for f in _FORMATS.values():
+        if suffix in f.extensions:
+            return f
+    raise RenderError(f"extension {suffix or '(none)'!r} of {os.fspath(path)!r} is not a mask "
+                      f"format; use one of {' '.join(extensions())}")
+
+
+def read_layout(path: str | os.PathLike) -> tuple:
+    """``(sheet, lit, metadata)`` from a mask file whose format reads geometry back."""
+    fmt = format_for_path(path)
+    if fmt.read is None:
+        names = [f.name.upper() for f in _FORMATS.values() if f.read]
+        readable = ", ".join(names[:-1]) + " or " + names[-1] if len(names) > 1 else "".join(names)
+        raise FileFormatError(f"{os.fspath(path)}: {fmt.not_read}; read an {readable} file "
+                              "for geometry")
+    return fmt.read(path)
+
+
+def read_curves(path: str | os.PathLike, *, tolerance_mm: float = 1e-3) -> list:
+    """Interface polylines ``(K, 2) float64`` mm (y up) from a drawing, for ``snap``."""
+    fmt = format_for_path(path)
+    if fmt.read_curves is None:
+        able = " or ".join(e for f in _FORMATS.values() if f.read_curves for e in f.extensions[:1])
+        raise FileFormatError(f"{os.fspath(path)}: interface curves are read from {able} "
+                              f"files, not .{fmt.name}")
+    return fmt.read_curves(path, tolerance_mm=tolerance_mm)

@@ -12,8 +12,10 @@ import os
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
+from typing import Any, Mapping
 
 from maskgen.errors import RenderError
+from maskgen.params import Param, canonical, table
 
 #: Largest PNG written, pixels: 400 Mpx is 400 MB of 8-bit grey.
 MAX_PIXELS = 400_000_000
@@ -50,12 +52,12 @@ class PngMode(str, Enum):
     BILEVEL = "1bit"
 
 
-_EXTENSIONS = {".svg": "SVG", ".png": "PNG", ".dxf": "DXF",
-               ".gds": "GDS", ".gds2": "GDS", ".gdsii": "GDS", ".html": "HTML"}
-
-
 class OutputFormat(str, Enum):
-    """Output file format, chosen from the file extension by :meth:`from_path`."""
+    """The built-in output formats, chosen from the file extension by :meth:`from_path`.
+
+    The registry (:mod:`maskgen.render.formats`) is the full list: a format registered
+    there is rendered by name (``render_bytes(layout, "name", ...)``) without an entry here.
+    """
 
     SVG = "svg"
     PNG = "png"
@@ -72,15 +74,9 @@ class OutputFormat(str, Enum):
         RenderError
             If the extension is not one of ``.svg .png .dxf .gds .gds2 .gdsii .html``.
         """
-        suffix = Path(path).suffix.lower()
-        try:
-            return cls[_EXTENSIONS[suffix]]
-        except KeyError:
-            allowed = " ".join(_EXTENSIONS)
-            raise RenderError(
-                f"extension {suffix or '(none)'!r} of {os.fspath(path)!r} is not a mask "
-                f"format; use one of {allowed}"
-            ) from None
+        from maskgen.render.formats import format_for_path  # the registry of every format
+
+        return cls(format_for_path(path).name)
 
 
 def _in_range(name: str, value: float, low: float, high: float, unit: str = "") -> float:
@@ -203,3 +199,38 @@ class RasterGrid:
         width_px = max(1, math.ceil(width_mm / pixel - 1e-9))
         height_px = max(1, math.ceil(height_mm / pixel - 1e-9))
         return cls(width_px, height_px, pixel)
+
+
+#: Rendering options as templates ([output]) and the CLI name them; ``margin`` is
+#: RenderOptions' ``margin_mm``.
+RENDER_PARAMS: dict[str, Param] = table((
+    Param("tone", str, Tone.LIT_CLEAR.value, choices=tuple(t.value for t in Tone),
+          help="lit-clear: lit regions transmit, the rest of the sheet is opaque; "
+               "lit-opaque: lit regions drawn opaque (for a negative process)."),
+    Param("mirror", bool, False, flag="--mirror/--no-mirror",
+          help="Mirror left-right for right-reading chrome/emulsion-down exposure."),
+    Param("dpi", float, 2400.0, low=DPI_RANGE[0], high=DPI_RANGE[1],
+          help="PNG resolution, dots per inch (25.4/dpi mm per pixel)."),
+    Param("png_mode", str, PngMode.GREY.value, choices=tuple(m.value for m in PngMode),
+          help="grey: 8-bit, edges anti-aliased by area coverage; 1bit: exact bilevel for "
+               "film plotters."),
+    Param("margin", float, 5.0, unit="mm", low=MARGIN_RANGE_MM[0], high=MARGIN_RANGE_MM[1],
+          keyword="margin_mm", help="Border around the sheet for marks and labels, mm."),
+    Param("marks", bool, True, flag="--marks/--no-marks",
+          help="Alignment crosses and corner squares outside the sheet."),
+    Param("label", bool, True, flag="--label/--no-label", help="Parameter label outside the sheet."),
+    Param("scale_bar", bool, True, flag="--scale-bar/--no-scale-bar",
+          help="Scale bar outside the sheet."),
+))
+
+
+def render_options(values: Mapping[str, Any] | None = None, **kwargs: Any) -> RenderOptions:
+    """RenderOptions from template/CLI names (:data:`RENDER_PARAMS`; ``None`` = default).
+
+    >>> render_options(dpi=300, margin=2).margin_mm
+    2.0
+    """
+    given = canonical(RENDER_PARAMS, {**(values or {}), **kwargs}, owner="rendering options")
+    v = {p.name: p.default for p in RENDER_PARAMS.values()}
+    v.update({k: RENDER_PARAMS[k].check(x, error=RenderError) for k, x in given.items()})
+    return RenderOptions(**{RENDER_PARAMS[k].builder_keyword: x for k, x in v.items()})

@@ -28,6 +28,7 @@ import numpy as np
 from PIL import Image, PngImagePlugin
 
 from maskgen.errors import RenderError
+from maskgen.render.options import MAX_PIXELS, dpi_advice, largest_dpi
 
 METADATA_KEY = "maskgen"
 #: lambda_par this close outside the calibrated range is clipped, not refused.
@@ -38,6 +39,10 @@ class Dither(str, Enum):
     NONE = "none"          # grey levels (8 or 16 bit)
     ORDERED = "ordered"    # 1-bit, Bayer 8 x 8 threshold
     DIFFUSION = "diffusion"  # 1-bit, Floyd-Steinberg error diffusion
+
+
+#: Lowest resolution of a grey map, dots per inch.
+MIN_DPI = 10.0
 
 
 @dataclass(frozen=True)
@@ -58,8 +63,9 @@ class GreyOptions:
     radial_samples: int = 4097
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.dpi, (int, float)) and math.isfinite(self.dpi) and 10 <= self.dpi <= 100_000):
-            raise RenderError(f"dpi={self.dpi!r} must be in [10, 100000]")
+        if not (isinstance(self.dpi, (int, float)) and math.isfinite(self.dpi)
+                and MIN_DPI <= self.dpi <= 100_000):
+            raise RenderError(f"dpi={self.dpi!r} must be in [{MIN_DPI:g}, 100000]")
         if self.bits not in (8, 16):
             raise RenderError(f"bits={self.bits!r} must be 8 or 16")
         if not (math.isfinite(self.margin_mm) and 0 <= self.margin_mm <= 1000):
@@ -149,9 +155,13 @@ def render_disk(lambda_at: Callable[[np.ndarray], np.ndarray], radius: float, ho
     p = options.pixel_mm
     half = radius + options.margin_mm
     n_px = int(math.ceil(2 * half / p))
-    if n_px * n_px > 400e6:
-        raise RenderError(f"a {n_px} x {n_px} px map ({n_px * n_px / 1e6:.0f} Mpx) is over 400 Mpx; "
-                          f"use --dpi <= {options.dpi * math.sqrt(400e6) / n_px:.0f}")
+    if n_px * n_px > MAX_PIXELS:
+        best = largest_dpi(lambda d: math.ceil(2 * half / (25.4 / d)) ** 2, MAX_PIXELS,
+                           25.4 * math.sqrt(MAX_PIXELS) / (2 * half))
+        raise RenderError(f"a {n_px} x {n_px} px map ({n_px * n_px / 1e6:.0f} Mpx) is over "
+                          f"{MAX_PIXELS / 1e6:.0f} Mpx; "
+                          + dpi_advice(best, f"a {2 * half:g} mm wide map",
+                                       "a smaller --radius or --margin", MIN_DPI))
     centres = (np.arange(n_px) + 0.5) * p - n_px * p / 2  # symmetric about the disk centre
     xs = -centres if options.mirror else centres  # a disk is mirror-symmetric; kept for the record
     ys = centres[::-1]

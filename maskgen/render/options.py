@@ -194,11 +194,47 @@ class RasterGrid:
 
     @classmethod
     def for_page(cls, width_mm: float, height_mm: float, dpi: float) -> "RasterGrid":
-        """Smallest grid of ``25.4/dpi`` mm pixels covering a ``width_mm x height_mm`` page."""
-        pixel = 25.4 / dpi
-        width_px = max(1, math.ceil(width_mm / pixel - 1e-9))
-        height_px = max(1, math.ceil(height_mm / pixel - 1e-9))
-        return cls(width_px, height_px, pixel)
+        """Smallest grid of ``25.4/dpi`` mm pixels covering a ``width_mm x height_mm`` page.
+
+        Raises
+        ------
+        RenderError
+            Over :data:`MAX_PIXELS`, naming the largest whole dpi that fits (or saying
+            that not even the lowest allowed dpi does).
+        """
+        width_px, height_px = _page_pixels(width_mm, height_mm, dpi)
+        count = width_px * height_px
+        if count > MAX_PIXELS:
+            best = largest_dpi(lambda d: math.prod(_page_pixels(width_mm, height_mm, d)),
+                               MAX_PIXELS, 25.4 * math.sqrt(MAX_PIXELS / (width_mm * height_mm)))
+            raise RenderError(f"a {width_px} x {height_px} px image ({count / 1e6:.0f} Mpx) at "
+                              f"{dpi:g} dpi exceeds the {MAX_PIXELS / 1e6:.0f} Mpx limit; "
+                              + dpi_advice(best, f"a {width_mm:g} x {height_mm:g} mm page"))
+        return cls(width_px, height_px, 25.4 / dpi)
+
+
+def _page_pixels(width_mm: float, height_mm: float, dpi: float) -> tuple[int, int]:
+    pixel = 25.4 / dpi
+    return (max(1, math.ceil(width_mm / pixel - 1e-9)), max(1, math.ceil(height_mm / pixel - 1e-9)))
+
+
+def largest_dpi(pixels, limit: int, guess: float) -> int:
+    """The largest whole dpi ``d`` with ``pixels(d) <= limit`` (``pixels`` non-decreasing in
+    ``d``), searched from ``guess``, the bound that ignores rounding up to whole pixels;
+    0 if not even 1 dpi fits."""
+    d = max(int(math.floor(guess)) + 1, 1)
+    while d > 0 and pixels(d) > limit:
+        d -= 1
+    return d
+
+
+def dpi_advice(best: int, what: str, shrink: str = "a smaller sheet or margin",
+               lowest: float = DPI_RANGE[0]) -> str:
+    """``"use --dpi N or lower"``, or, when ``N`` is below the ``lowest`` allowed dpi,
+    what to shrink instead."""
+    if best >= lowest:
+        return f"use --dpi {best} or lower"
+    return f"even the lowest {lowest:g} dpi exceeds it for {what}; use {shrink}"
 
 
 #: Rendering options as templates ([output]) and the CLI name them; ``margin`` is

@@ -40,3 +40,20 @@ def test_bistrip_pitch_keeps_the_teeth_cap(run, pitch):
     assert res.exit_code == 2
     line = error_line(res)
     assert "at most 10000 (pitch >= 0.001 mm)" in line and not Path("b.svg").exists()
+
+
+def test_cone_at_20000_dpi_names_16933(run):
+    # '16932 or lower' was advised where 16933 works
+    res = run("cone", "--out", "c.png", "--dpi", 20000)
+    assert res.exit_code == 2 and "use --dpi 16933 or lower" in res.stderr
+
+
+def test_no_dpi_below_the_minimum_is_advised(run):
+    res = run("disk", "sphere", "--radius", 100000, "--curvature-radius", 200000,
+              "--calibration", "demo", "--out", "d.png", "--dpi", 100)
+    assert res.exit_code == 2
+    assert "--dpi <= 3" not in res.stderr
+    assert "even the lowest 10 dpi exceeds it" in res.stderr and "smaller --radius" in res.stderr
+    res = run("disk", "sphere", "--radius", 8000, "--curvature-radius", 20000,
+              "--calibration", "demo", "--out", "d.png", "--dpi", 100)
+    assert "use --dpi 31 or lower" in res.stderr

@@ -127,13 +127,15 @@ def projector_board(grid: ProjectorGrid, nx: int = 9, ny: int = 6,
     if any(isinstance(v, bool) or not float(v).is_integer() for v in (dx, dy)):
         raise GeometryError(f"offset {dx},{dy} must be whole projector px (the squares' edges stay "
                             "between mirror centres)")
+    Checkerboard(nx, ny)  # the corner counts first: their message names them
     fx0, fy0, fx1, fy1 = grid.field_box
     w, h = fx1 - fx0, fy1 - fy0
     if square_px is None:
         share = 1.0 if position == "centre" else CORNER_BOARD_FRACTION
         square_px = float(math.floor(min(share * w / (nx + 3), share * h / (ny + 3))))
     if not (math.isfinite(square_px) and square_px >= 4):
-        raise GeometryError(f"square={square_px!r} px must be a number >= 4 px")
+        raise GeometryError(f"square={square_px!r} px must be a number >= 4 px (a {nx}x{ny} board "
+                            f"needs a field of at least {4 * (nx + 3)} x {4 * (ny + 3)} px)")
     board = Checkerboard(nx, ny, float(square_px))
     bw, bh = board.size
     s = float(square_px)

@@ -7,10 +7,13 @@ Usage::
 Runs ``maskgen frames <arguments>`` from whichever tree ``PYTHONPATH`` names (this file
 imports nothing of maskgen before that) and writes RESULT.json: the time spent in
 ``prepare_step`` (warp, levels, checks: the rendering) and in ``pack_images`` (PNG
-encoding), the whole command's time, the exit code, and the process's peak resident
-memory (``ru_maxrss``), also as it was when the first frame started.  Both names are
-looked up by the command at call time in every version, so wrapping them here times
+encoding), wall and CPU, the whole command's time, the exit code, and the process's peak
+resident memory (``ru_maxrss``), also as it was when the first frame started.  Both names
+are looked up by the command at call time in every version, so wrapping them here times
 exactly what the command runs.
+
+Start it from a small process (the bench uses ``/usr/bin/time``): on Linux a process
+forked from a large one starts with that one's resident size in ``ru_maxrss``.
 """
 from __future__ import annotations
 
@@ -31,28 +34,32 @@ def main() -> None:
     import maskgen.projector.manifest as manifest
     import maskgen.projector.sequence as sequence
 
-    timing = {"render_s": 0.0, "pack_s": 0.0, "rss_at_first_frame_mb": None}
+    timing = {"render_s": 0.0, "pack_s": 0.0, "render_cpu_s": 0.0, "pack_cpu_s": 0.0,
+              "rss_at_first_frame_mb": None}
     prepare_step, pack_images = sequence.prepare_step, manifest.pack_images
 
     def timed_prepare(*a, **k):
         if timing["rss_at_first_frame_mb"] is None:
             timing["rss_at_first_frame_mb"] = rss_mb()
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         try:
             return prepare_step(*a, **k)
         finally:
             timing["render_s"] += time.perf_counter() - t
+            timing["render_cpu_s"] += time.process_time() - c
 
     def timed_pack(*a, **k):
         images = pack_images(*a, **k)
         while True:
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             try:
                 item = next(images)
             except StopIteration:
-                timing["pack_s"] += time.perf_counter() - t
-                return
+                item = None
             timing["pack_s"] += time.perf_counter() - t
+            timing["pack_cpu_s"] += time.process_time() - c
+            if item is None:
+                return
             yield item
 
     sequence.prepare_step, manifest.pack_images = timed_prepare, timed_pack

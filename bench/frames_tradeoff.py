@@ -155,7 +155,7 @@ SPEED_CASES = (
     ("lcr6500 grey cap, 4 bit-planes ordered", ["CAP", "--device", "lcr6500", "--exposure", "1200",
                                                 "--bits", "4", "--dither", "ordered"]),
     ("lcr6500 grey cap, 1-bit ordered", ["CAP", "--device", "lcr6500", "--exposure", "1200",
-                                         "--mode", "dither"]),
+                                         "--mode", "dither", "NEW:--allow-dose-error"]),
     ("lcr6500 grey cap, 1-bit diffusion", ["CAP", "--device", "lcr6500", "--exposure", "1200",
                                            "--mode", "dither", "--dither", "diffusion",
                                            "NEW:--allow-dose-error"]),
@@ -176,9 +176,13 @@ def _run_case(tree: Path, args: list[str], work: Path) -> dict:
     work.mkdir(parents=True, exist_ok=True)
     result = work / "result.json"
     env = {**os.environ, "PYTHONPATH": str(tree)}
-    proc = subprocess.run([sys.executable, str(ROOT / "bench" / "_frames_case.py"), str(result),
-                           *args, "--out", str(work / "out"), "--force"], cwd=work, env=env,
-                          capture_output=True, text=True)
+    # through /usr/bin/time, a small process: a child forked from this (large) one would
+    # start with this one's resident size in its ru_maxrss
+    launcher = ["/usr/bin/time", "-f", "%M", "-o", str(work / "time_kb")] \
+        if Path("/usr/bin/time").exists() else []
+    proc = subprocess.run([*launcher, sys.executable, str(ROOT / "bench" / "_frames_case.py"),
+                           str(result), *args, "--out", str(work / "out"), "--force"], cwd=work,
+                          env=env, capture_output=True, text=True)
     if not result.exists():
         return {"exit": proc.returncode, "error": (proc.stderr.strip().splitlines() or ["?"])[-1]}
     out = json.loads(result.read_text())
@@ -241,10 +245,12 @@ def speed_rows(old_rev: str, new_rev: str, repeat: int):
                 best[which] = min(ok, key=lambda r: r["render_s"] + r["pack_s"]) if ok else runs[0]
             o, n = best["old"], best["new"]
             if o["exit"] or n["exit"]:
-                rows.append((name, *(["-"] * 7), f"old: {o.get('error', 'ok')}; new: {n.get('error', 'ok')}"))
+                rows.append((name, *(["-"] * 8), f"old: {o.get('error', 'ok')}; new: {n.get('error', 'ok')}"))
                 continue
             to, tn = o["render_s"] + o["pack_s"], n["render_s"] + n["pack_s"]
-            rows.append((name, f"{to:.2f}", f"{tn:.2f}", f"{to / tn:.1f}", f"{o['peak_rss_mb']:.0f}",
+            co, cn = (r["render_cpu_s"] + r["pack_cpu_s"] for r in (o, n))
+            rows.append((name, f"{to:.2f}", f"{tn:.2f}", f"{to / tn:.1f}", f"{co:.2f} / {cn:.2f}",
+                         f"{o['peak_rss_mb']:.0f}",
                          f"{n['peak_rss_mb']:.0f}",
                          f"{o['rss_at_first_frame_mb']:.0f} / {n['rss_at_first_frame_mb']:.0f}",
                          f"{_checks_text(o['checks'])} -> {_checks_text(n['checks'])}",
@@ -313,9 +319,10 @@ def main() -> None:
                  f"per case and revision, best of {opts.repeat}). Inputs: templates/cone.toml "
                  "(on/off, no calibration: linear in both), the sphere cap of `maskgen disk sphere "
                  "--radius 10 --curvature-radius 12 --calibration demo --report` (grey, demo "
-                 "calibration), templates/sequences/three-shapes.toml. s = rendering "
-                 "(prepare_step: warp, levels, checks) + PNG packing, without Python start-up, "
-                 "imports, design loading and file writes; MB = the process's peak resident "
+                 "calibration), templates/sequences/three-shapes.toml. s = wall time of the "
+                 "rendering (prepare_step: warp, levels, checks) + PNG packing, without Python "
+                 "start-up, imports, design loading and file writes, best of the runs; CPU s = the "
+                 "same run's process CPU time (less sensitive to other load on the machine); MB = the process's peak resident "
                  "memory (ru_maxrss), imports included; 'MB at 1st frame' = each process's "
                  "peak before its first frame (imports, design, device), old / new. Checks per "
                  "step: lit-area "
@@ -324,7 +331,7 @@ def main() -> None:
                  "revisions (linear in on-time, issue 8 item 1), so their grey levels differ by "
                  "design; video devices and on/off frames without calibration keep the same "
                  "physics.\n\n"
-                 + table(("case", "old s", "new s", "x faster", "old MB", "new MB",
+                 + table(("case", "old s", "new s", "x faster", "CPU s old / new", "old MB", "new MB",
                           "MB at 1st frame", "checks old -> new", "frames old vs new"),
                          speed_rows(opts.old_rev, opts.new_rev, opts.repeat))
                  + f"\n\nLoad average (1 min) at the start and end of this section: {load0:.2f}, "

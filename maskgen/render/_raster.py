@@ -111,6 +111,28 @@ def _band_edges(edges: Edges, r0: int, r1: int):
     return x0 + tlo * dx, ya, x0 + thi * dx, yb, w
 
 
+def _band_pieces(edges: Edges, r0: int, r1: int, width_px: int):
+    """Accumulation-buffer contributions of the edges to rows ``r0 <= row < r1``.
+
+    Returns ``(index, to_cell, to_next)``: flat indices ``row * (width_px + 1) + col``
+    into the band's buffer and the signed areas each piece adds to its own cell and to
+    the cell right of it (see the module docstring).
+    """
+    rows = r1 - r0
+    xa, ya, xb, yb, w = _band_edges(edges, r0, r1)
+    px0, py0, px1, py1, parent = _split(xa, ya, xb, yb)
+    xm, ym = 0.5 * (px0 + px1), 0.5 * (py0 + py1)
+    dyp = (py1 - py0) * w[parent]
+    row = np.floor(ym).astype(np.int64) - r0
+    col = np.floor(xm).astype(np.int64)
+    frac = xm - col
+    left = col < 0
+    col[left], frac[left] = 0, 0.0
+    ok = (row >= 0) & (row < rows) & (col < width_px) & (dyp != 0)
+    row, col, frac, dyp = row[ok], col[ok], frac[ok], dyp[ok]
+    return row * (width_px + 1) + col, dyp * (1 - frac), dyp * frac
+
+
 def coverage_bands(edges: Edges, width_px: int, height_px: int,
                    band_rows: int = BAND_ROWS) -> Iterator[tuple[int, np.ndarray]]:
     """Yield ``(first_row, coverage (rows, width_px) float64)`` band by band.
@@ -123,21 +145,97 @@ def coverage_bands(edges: Edges, width_px: int, height_px: int,
         rows = r1 - r0
         acc = np.zeros(rows * (width_px + 1))
         if len(edges):
-            xa, ya, xb, yb, w = _band_edges(edges, r0, r1)
-            px0, py0, px1, py1, parent = _split(xa, ya, xb, yb)
-            xm, ym = 0.5 * (px0 + px1), 0.5 * (py0 + py1)
-            dyp = (py1 - py0) * w[parent]
-            row = np.floor(ym).astype(np.int64) - r0
-            col = np.floor(xm).astype(np.int64)
-            frac = xm - col
-            left = col < 0
-            col[left], frac[left] = 0, 0.0
-            ok = (row >= 0) & (row < rows) & (col < width_px) & (dyp != 0)
-            row, col, frac, dyp = row[ok], col[ok], frac[ok], dyp[ok]
-            index = row * (width_px + 1) + col
-            acc += np.bincount(index, weights=dyp * (1 - frac), minlength=acc.size)
-            acc += np.bincount(index + 1, weights=dyp * frac, minlength=acc.size + 1)[:acc.size]
+            index, to_cell, to_next = _band_pieces(edges, r0, r1, width_px)
+            acc += np.bincount(index, weights=to_cell, minlength=acc.size)
+            acc += np.bincount(index + 1, weights=to_next, minlength=acc.size + 1)[:acc.size]
         yield r0, np.cumsum(acc.reshape(rows, width_px + 1)[:, :width_px], axis=1)
+
+
+@dataclass(frozen=True)
+class Runs:
+    """Coverage of a band of rows as runs: constant from a cell to the next one listed.
+
+    ``row (K,) int64`` (0-based in the band), ``col (K,) int64`` and ``cover (K,)
+    float64``, sorted by row then column; every row has an entry at column 0, and a
+    pixel's coverage is that of the last entry at or left of it in its row.  Only the
+    cells edges pass through are listed, so a band costs memory and time in proportion
+    to its edge crossings, not its pixels.
+    """
+
+    first_row: int
+    rows: int
+    row: np.ndarray
+    col: np.ndarray
+    cover: np.ndarray
+
+
+def _runs(r0: int, rows: int, width_px: int, index: np.ndarray, values: np.ndarray) -> Runs:
+    """Sum ``values`` at flat buffer ``index`` (stride ``width_px + 1``) and run along rows."""
+    stride = width_px + 1
+    starts = np.arange(rows, dtype=np.int64) * stride  # column 0 of every row
+    inside = (index % stride) < width_px  # the cell past the last column is not drawn
+    keys = np.concatenate([starts, index[inside]])
+    values = np.concatenate([np.zeros(rows), values[inside]])
+    order = np.argsort(keys, kind="stable")
+    keys, values = keys[order], values[order]
+    first = np.flatnonzero(np.concatenate([[True], keys[1:] != keys[:-1]]))
+    keys, sums = keys[first], np.add.reduceat(values, first)
+    total = np.cumsum(sums)
+    row = keys // stride
+    row_first = np.searchsorted(keys, starts)
+    before = total[row_first] - sums[row_first]  # the running sum restarts at each row
+    return Runs(r0, rows, row, keys - row * stride, total - before[row])
+
+
+def coverage_runs(edges: Edges, width_px: int, height_px: int,
+                  band_rows: int = BAND_ROWS) -> Iterator[Runs]:
+    """:func:`coverage_bands` as sparse :class:`Runs`, band by band (the same sums).
+
+    The running sum along a row changes only in the cells an edge passes through (and
+    the cell right of each), so it is taken over those cells alone.
+    """
+    empty = (np.zeros(0, dtype=np.int64), np.zeros(0))
+    for r0 in range(0, height_px, band_rows):
+        r1 = min(r0 + band_rows, height_px)
+        if len(edges):
+            index, to_cell, to_next = _band_pieces(edges, r0, r1, width_px)
+            index, values = np.concatenate([index, index + 1]), np.concatenate([to_cell, to_next])
+        else:
+            index, values = empty
+        yield _runs(r0, r1 - r0, width_px, index, values)
+
+
+def _centre_crossings(edges: Edges, first: np.ndarray, last: np.ndarray, r0: int, r1: int,
+                      width_px: int) -> tuple[np.ndarray, np.ndarray]:
+    """Flat buffer index and signed weight of every edge crossing of a row centre."""
+    j0 = np.maximum(first, r0)
+    j1 = np.minimum(last, r1 - 1)
+    count = np.maximum(j1 - j0 + 1, 0)
+    e = np.repeat(np.arange(len(count)), count)
+    j = j0[e] + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    yc = j + 0.5
+    t = (yc - edges.y0[e]) / (edges.y1[e] - edges.y0[e])
+    x = edges.x0[e] + t * (edges.x1[e] - edges.x0[e])
+    col = np.clip(np.floor(x - 0.5).astype(np.int64) + 1, 0, width_px)
+    sign = np.sign(edges.y1[e] - edges.y0[e]) * edges.weight[e]
+    return (j - r0) * (width_px + 1) + col, sign
+
+
+def _centre_rows(edges: Edges) -> tuple[np.ndarray, np.ndarray]:
+    lo = np.minimum(edges.y0, edges.y1)
+    hi = np.maximum(edges.y0, edges.y1)
+    first = np.ceil(lo - 0.5).astype(np.int64)  # rows whose centre c has lo <= c < hi
+    return first, np.ceil(hi - 0.5).astype(np.int64) - 1
+
+
+def centre_runs(edges: Edges, width_px: int, height_px: int,
+                band_rows: int = BAND_ROWS) -> Iterator[Runs]:
+    """:func:`centre_bands` as sparse :class:`Runs` (``cover`` is the winding number)."""
+    first, last = _centre_rows(edges)
+    for r0 in range(0, height_px, band_rows):
+        r1 = min(r0 + band_rows, height_px)
+        index, sign = _centre_crossings(edges, first, last, r0, r1, width_px)
+        yield _runs(r0, r1 - r0, width_px, index, sign)
 
 
 def centre_bands(edges: Edges, width_px: int, height_px: int,
@@ -150,24 +248,12 @@ def centre_bands(edges: Edges, width_px: int, height_px: int,
     vertical edge goes to the region on its left, rows ``lo <= centre < hi``) keep
     two polygons sharing an edge from both claiming a pixel.
     """
-    lo = np.minimum(edges.y0, edges.y1)
-    hi = np.maximum(edges.y0, edges.y1)
-    first = np.ceil(lo - 0.5).astype(np.int64)  # rows whose centre c has lo <= c < hi
-    last = np.ceil(hi - 0.5).astype(np.int64) - 1
+    first, last = _centre_rows(edges)
     for r0 in range(0, height_px, band_rows):
         r1 = min(r0 + band_rows, height_px)
         rows = r1 - r0
         acc = np.zeros(rows * (width_px + 1))
-        j0 = np.maximum(first, r0)
-        j1 = np.minimum(last, r1 - 1)
-        count = np.maximum(j1 - j0 + 1, 0)
-        if count.sum():
-            e = np.repeat(np.arange(len(count)), count)
-            j = j0[e] + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-            yc = j + 0.5
-            t = (yc - edges.y0[e]) / (edges.y1[e] - edges.y0[e])
-            x = edges.x0[e] + t * (edges.x1[e] - edges.x0[e])
-            col = np.clip(np.floor(x - 0.5).astype(np.int64) + 1, 0, width_px)
-            sign = np.sign(edges.y1[e] - edges.y0[e]) * edges.weight[e]
-            acc += np.bincount((j - r0) * (width_px + 1) + col, weights=sign, minlength=acc.size)
+        index, sign = _centre_crossings(edges, first, last, r0, r1, width_px)
+        if len(index):
+            acc += np.bincount(index, weights=sign, minlength=acc.size)
         yield r0, np.cumsum(acc.reshape(rows, width_px + 1)[:, :width_px], axis=1)

@@ -10,16 +10,17 @@ exposure at the edge); the corner squares mark the extent.
 from __future__ import annotations
 
 import io
-from typing import Any, Mapping
+from typing import Any, Callable, Iterator, Mapping
 
 import numpy as np
-from PIL import Image, PngImagePlugin
+from PIL import Image
 
 from maskgen.layout import Layout
 from maskgen.render._annotate import annotate
 from maskgen.render._frame import METADATA_KEY, Page, dumps, file_metadata, loads
 from maskgen.render._polygons import polygon_rings
-from maskgen.render._raster import Edges, centre_bands, coverage_bands
+from maskgen.render import _pngwrite
+from maskgen.render._raster import BAND_ROWS, Edges, centre_runs, coverage_runs
 from maskgen.render.options import PngMode, RasterGrid, RenderOptions, Tone
 from maskgen.render.formats import Format, register_format
 
@@ -54,6 +55,35 @@ def opaque_rings(layout: Layout, options: RenderOptions, page: Page,
     return rings + extra, weights + [1.0] * len(extra)
 
 
+#: ``progress(stage, done, total)``, as in :data:`maskgen.projector.frames.Progress`
+Progress = Callable[[str, int, int], None]
+
+
+def _filtered_bands(layout: Layout, options: RenderOptions, version: str | None
+                    ) -> tuple[RasterGrid, int, Iterator[np.ndarray]]:
+    """The grid and the image as PNG-filtered bands of rows (filter byte first).
+
+    Grey: rows Sub-filtered (:func:`maskgen.render._pngwrite.sub_filtered`); 1-bit:
+    packed bits, filter 0.  Only the cells edges cross are computed; no band holds more
+    than :data:`~maskgen.render._raster.BAND_ROWS` rows.
+    """
+    if version is None:
+        from maskgen import __version__ as version
+    page, grid = raster_grid(layout, options)
+    rings, weights = opaque_rings(layout, options, page, version)
+    transform = page.transform(options.mirror)
+    px = [transform.to_page(r) / grid.pixel_mm for r in rings]
+    edges = Edges.from_rings(px, weights)
+    n_bands = -(-grid.height_px // BAND_ROWS)
+    if options.png_mode is PngMode.BILEVEL:
+        bands = (_pngwrite.bilevel_packed(runs, grid.width_px)
+                 for runs in centre_runs(edges, grid.width_px, grid.height_px))
+    else:
+        bands = (_pngwrite.sub_filtered(runs, grid.width_px)
+                 for runs in coverage_runs(edges, grid.width_px, grid.height_px))
+    return grid, n_bands, bands
+
+
 def png_image(layout: Layout, options: RenderOptions, *, version: str | None = None) -> Image.Image:
     """Render ``layout`` to a PIL image (mode ``"L"`` for grey, ``"1"`` for 1-bit).
 
@@ -78,44 +108,48 @@ def png_image(layout: Layout, options: RenderOptions, *, version: str | None = N
     RenderError
         If the image would exceed the pixel limit (the message suggests a lower dpi).
     """
-    if version is None:
-        from maskgen import __version__ as version
-    page, grid = raster_grid(layout, options)
-    rings, weights = opaque_rings(layout, options, page, version)
-    transform = page.transform(options.mirror)
-    px = [transform.to_page(r) / grid.pixel_mm for r in rings]
-    edges = Edges.from_rings(px, weights)
+    grid, _, bands = _filtered_bands(layout, options, version)
     if options.png_mode is PngMode.BILEVEL:
-        clear = np.empty((grid.height_px, grid.width_px), dtype=bool)
-        for r0, winding in centre_bands(edges, grid.width_px, grid.height_px):
-            clear[r0:r0 + len(winding)] = winding < 0.5
+        packed = np.vstack([band[:, 1:] for band in bands])
+        clear = np.unpackbits(packed, axis=1, count=grid.width_px).astype(bool)
         return Image.fromarray(clear)  # bool -> mode "1", True = white = clear
     grey = np.empty((grid.height_px, grid.width_px), dtype=np.uint8)
-    for r0, cover in coverage_bands(edges, grid.width_px, grid.height_px):
-        grey[r0:r0 + len(cover)] = np.rint(255.0 * (1.0 - np.clip(cover, 0.0, 1.0)))
+    r0 = 0
+    for band in bands:
+        grey[r0:r0 + len(band)] = _pngwrite.unfilter_sub(band)
+        r0 += len(band)
     return Image.fromarray(grey)  # uint8 -> mode "L"
 
 
-def png_bytes(layout: Layout, options: RenderOptions, provenance: Mapping[str, Any]) -> bytes:
+def png_bytes(layout: Layout, options: RenderOptions, provenance: Mapping[str, Any], *,
+              progress: Progress | None = None) -> bytes:
     """PNG file bytes: the image, its DPI (pHYs) and metadata JSON in a text chunk.
 
     The ``"maskgen"`` iTXt chunk holds the provenance plus tone, mirror, the frame and
     the exact dpi (pHYs stores whole pixels per metre, so a reader sees e.g. 2399.995
-    for 2400).
+    for 2400).  Rows are rendered and deflated band by band on every core
+    (:mod:`maskgen.render._pngwrite`); ``progress("png", bands done, bands)`` is called
+    as each band is written.
     """
     version = str(provenance.get("maskgen_version", "")) or None
-    image = png_image(layout, options, version=version)
-    page, grid = raster_grid(layout, options)
+    grid, n_bands, bands = _filtered_bands(layout, options, version)
+    page = Page.around(layout.sheet.bounds, options.margin_mm)
     meta = file_metadata(provenance, options, page)
     meta["raster"] = {"width_px": grid.width_px, "height_px": grid.height_px,
                       "pixel_mm": grid.pixel_mm, "dpi": options.dpi,
                       "mode": options.png_mode.value,
                       "origin": "pixel (0, 0) top-left at page_origin_mm x, page_top_mm y"}
-    info = PngImagePlugin.PngInfo()
-    info.add_itxt(METADATA_KEY, dumps(meta))
-    out = io.BytesIO()
-    image.save(out, format="PNG", dpi=(options.dpi, options.dpi), pnginfo=info, optimize=False)
-    return out.getvalue()
+    done = [0]
+
+    def tick() -> None:
+        done[0] += 1
+        if progress is not None:
+            progress("png", done[0], n_bands)
+
+    bit_depth = 1 if options.png_mode is PngMode.BILEVEL else 8
+    return _pngwrite.encode(grid.width_px, grid.height_px, bit_depth,
+                            (band.tobytes() for band in bands), dpi=options.dpi,
+                            text={METADATA_KEY: dumps(meta)}, on_piece=tick)
 
 
 def read_png_metadata(source: str | bytes) -> dict:

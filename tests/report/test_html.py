@@ -16,11 +16,11 @@ from maskgen.errors import RenderError
 from maskgen.isometry import isometric_shape
 from maskgen.relax.measure import angle_defects
 from maskgen.render import OutputFormat, RenderOptions, provenance, render_bytes
-from maskgen.report.html import MAX_BYTES, DesignReport, Picture, html_bytes
-from maskgen.report.shape import gauss_limit, isometry_mesh, isometry_shape, revolution_shape
+from maskgen.report.html import DesignReport, Picture, html_bytes
+from maskgen.report.design import _display_pixels, layout_report
+from maskgen.report.shape import from_mesh, gauss_limit, isometry_mesh, isometry_shape, revolution_shape
 from maskgen.report.svgplot import Plot, Series, nice_ticks, plot_svg
 
-from tests.report.conftest import disk_page
 
 
 def _shape_data(page: bytes) -> dict:
@@ -126,10 +126,27 @@ def test_big_array_report_stays_small_and_fast_to_mesh():
     assert len(blob) < 1_000_000
 
 
-def test_big_disk_map_is_averaged_down_under_the_limit():
-    page = disk_page(dpi=2400.0)  # 2075 px a side: averaged 2 x 2
-    assert len(page) <= MAX_BYTES
-    assert b"px averaged" in page
+def test_big_maps_are_averaged_down_for_the_page():
+    grey16 = np.full((3300, 2000), 65535, np.uint16)
+    grey16[:, :1000] = 0
+    image, factor = _display_pixels(grey16)
+    assert factor == 3 and image.shape == (1100, 666) and image.dtype == np.uint8
+    assert image[:, :333].max() == 0 and image[:, 334:].min() == 255
+    dots = np.zeros((1601, 10), bool)
+    dots[::2] = True  # every other row lit: averages to mid grey
+    image, factor = _display_pixels(dots)
+    assert factor == 2 and np.all(image == 128)
+    small = np.arange(256, dtype=np.uint8).reshape(16, 16)
+    image, factor = _display_pixels(small)
+    assert factor == 1 and np.array_equal(image, small)
+
+
+def test_incompatible_layout_is_a_warning():
+    layout = patterns.bistrip(lam_par=0.8, join="straight")
+    flat = from_mesh(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float), np.array([[0, 1, 2]]), "flat")
+    report = layout_report(layout, RenderOptions(), provenance(layout), shape=flat)
+    assert any("INCOMPATIBLE" in w for w in report.warnings)
+    assert b"<div class=warnings>" in html_bytes(report)
 
 
 def test_revolution_shape_of_a_cap_has_its_curvature():

@@ -25,13 +25,6 @@ def test_pattern_html_written_and_not_overwritten(run, tmp_path):
     assert (tmp_path / "c.html").read_bytes() == page
 
 
-def test_incompatible_bistrip_report_warns(run, tmp_path):
-    result = run("bistrip", "--lambda", "0.8", "--join", "straight", "--out", "b.html")
-    assert result.exit_code == 0, result.output
-    page = (tmp_path / "b.html").read_text(encoding="utf-8")
-    assert '<div class=warnings>' in page and "INCOMPATIBLE" in page
-
-
 def test_build_template_to_html(run, tmp_path):
     (tmp_path / "t.toml").write_text('pattern = "cone"\nlambda = 0.8\nsize = 20.0\n', encoding="utf-8")
     result = run("build", "t.toml", "--out", "t.html")

@@ -367,7 +367,7 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
     if html:
         from maskgen.report.frames import frames_html
 
-        page = frames_html(prepared, provenance, doses)
+        page = frames_html(prepared, provenance, doses, material=setup.material)
     manifest = Manifest(provenance, prepared, blocks, setup)
     for entry, dose in zip(manifest.steps, doses):
         entry["checks"] = {**entry["checks"], "dose": dose}

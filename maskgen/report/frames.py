@@ -1,8 +1,10 @@
 """The design report of a ``maskgen frames`` run: each step's design at true scale,
 the frames it became (in projector pixels), the dose checks, provenance, warnings.
 
-The 3D view shows the first step whose shape has a closed form here: a cone,
-anti-cone or array rebuilt from the design's provenance (its exact isometry).
+The 3D view shows the first step whose shape follows without a relaxation: a cone,
+anti-cone or array rebuilt from the design's provenance (its exact isometry), or a
+grey-scale disk whose requested intensity, read back through the material curve,
+gives lambda_par(R) and so its forward shape (docs/physics.md section 4.2).
 """
 from __future__ import annotations
 
@@ -80,22 +82,44 @@ def layout_from_metadata(metadata: Mapping[str, Any]):
     return getattr(patterns, name)(**kw)
 
 
+def disk_shape(design, material) -> ShapeView | None:
+    """The forward shape of a placed grey-scale disk design: its requested intensity along
+    a radius, through the material curve, to lambda_par(R) (``None`` without a material
+    curve or the design's radius and nu in its provenance)."""
+    from maskgen.disk.forward import forward_shape
+    from maskgen.report.shape import revolution_shape
+
+    meta = design.metadata.get("design") if isinstance(design.metadata, Mapping) else None
+    if material is None or design.intensity_mw_cm2 is None or not isinstance(meta, Mapping) \
+            or "radius_mm" not in meta:
+        return None
+    radius, hole, nu = float(meta["radius_mm"]), float(meta.get("hole_mm") or 0.0), float(meta.get("nu", 0.5))
+    centre = design.sheet.centroid  # a disk or annulus: its centre, however it was placed
+    R = np.linspace(hole, radius, 801)
+    intensity = design.intensity_mw_cm2(np.column_stack([centre.x + R, np.full_like(R, centre.y)]))
+    lam = np.clip(np.asarray(material.lambda_par(intensity), float), 1e-6, 1.0)
+    shape = forward_shape((R, lam), radius, nu=nu, hole=hole or None)
+    return revolution_shape(shape.R_mm, shape.psi_mm, shape.z_mm,
+                            source="forward isometry of the requested intensity through the material curve")
+
+
 def frames_report(prepared: Sequence, provenance: Mapping[str, Any], doses: Sequence[Mapping],
-                  warnings: Sequence[str] = ()) -> DesignReport:
-    """Report of a frames run from its prepared steps and their dose checks."""
+                  warnings: Sequence[str] = (), material=None) -> DesignReport:
+    """Report of a frames run from its prepared steps and their dose checks;
+    ``material`` (a MaterialCalibration) gives grey-scale disks their shape."""
     pictures = [design_picture(s.design) for s in prepared]
     pictures += [frame_picture(s, k) for k, s in enumerate(prepared)]
     shape: ShapeView | None = None
     notes = []
     for s in prepared:
         layout = layout_from_metadata(s.design.metadata)
-        if layout is not None:
-            shape = isometry_shape(layout)
+        shape = isometry_shape(layout) if layout is not None else disk_shape(s.design, material)
+        if shape is not None:
             notes.append(f"3D view: step {s.name}, rebuilt from its provenance.")
             break
     if shape is None:
-        notes.append("No 3D view: no step is a cone, anti-cone or array (use maskgen relax on the "
-                     "design for its shape).")
+        notes.append("No 3D view: no step is a cone, anti-cone, array or a calibrated grey-scale "
+                     "disk (use maskgen relax on the design for its shape).")
     figures = []
     for k, (s, dose) in enumerate(zip(prepared, doses)):
         stats = dose.get("delivered_over_design") or {}
@@ -124,5 +148,5 @@ def frames_report(prepared: Sequence, provenance: Mapping[str, Any], doses: Sequ
 
 
 def frames_html(prepared: Sequence, provenance: Mapping[str, Any], doses: Sequence[Mapping],
-                warnings: Sequence[str] = ()) -> bytes:
-    return html_bytes(frames_report(prepared, provenance, doses, warnings))
+                warnings: Sequence[str] = (), material=None) -> bytes:
+    return html_bytes(frames_report(prepared, provenance, doses, warnings, material))

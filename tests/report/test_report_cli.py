@@ -79,3 +79,14 @@ def test_frames_html(run, tmp_path):
     assert again.exit_code == 2 and not (tmp_path / "fr2").exists()
     wrong = run("frames", "t.toml", "--device", "lcr4500", "--exposure", "60", "--out", "fr3", "--html", "fr.txt")
     assert wrong.exit_code == 2 and ".html" in wrong.output
+
+
+def test_frames_html_of_a_grey_disk_shows_its_forward_shape(run, tmp_path):
+    (tmp_path / "cap.toml").write_text('pattern = "disk"\ntarget = "sphere"\nradius = 10.0\n'
+                                       'curvature_radius = 7.0\ncalibration = "demo"\n', encoding="utf-8")
+    result = run("frames", "cap.toml", "--device", "lcr6500", "--exposure", "30", "--out", "fr", "--html", "cap.html")
+    assert result.exit_code == 0, result.output
+    page = (tmp_path / "cap.html").read_text(encoding="utf-8")
+    assert "forward isometry of the requested intensity through the material curve" in page
+    # the shape the frames ask for is the design's: a 7 mm cap on a 10 mm sheet, 6.58 mm high
+    assert "extent 14 × 14 × 6.58 mm" in page

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import gdstk
 import numpy as np
@@ -59,6 +60,21 @@ class TextItem:
         polys = gdstk.text(self.ascii, self.size_mm, (self.x_mm, self.y_mm))
         return [np.vstack([p.points, p.points[:1]]) for p in polys]
 
+    def glyphs(self) -> list[tuple[str, float, float]]:
+        """``(character, x_mm, y_mm)`` of every character with a glyph: its
+        :func:`glyph_rings` scaled by ``size_mm`` and moved to ``(x, y)`` give
+        :meth:`rings` (the font is monospaced, ADVANCE per character)."""
+        step = ADVANCE * self.size_mm
+        return [(ch, self.x_mm + k * step, self.y_mm) for k, ch in enumerate(self.ascii)
+                if glyph_rings(ch)]
+
+
+@lru_cache(maxsize=256)
+def glyph_rings(char: str) -> tuple[np.ndarray, ...]:
+    """Outline of one character at font size 1 with its box's lower-left corner at the
+    origin: closed hole-free ``(K, 2) float64`` rings (none for a space)."""
+    return tuple(np.vstack([p.points, p.points[:1]]) for p in gdstk.text(char, 1.0, (0.0, 0.0)))
+
 
 @dataclass(frozen=True)
 class Annotations:
@@ -75,8 +91,11 @@ class Annotations:
 
     def label_rings(self) -> list[np.ndarray]:
         """Hole-free rings of arrow, scale bar and glyphs, layout mm."""
-        shapes = [r for _, _, r in polygon_rings(MultiPolygon([self.arrow, *self.scale_bar.geoms]))]
-        return shapes + [r for t in self.texts for r in t.rings()]
+        return self.shape_rings() + [r for t in self.texts for r in t.rings()]
+
+    def shape_rings(self) -> list[np.ndarray]:
+        """Hole-free rings of the arrow and scale bar (the labels but their text), layout mm."""
+        return [r for _, _, r in polygon_rings(MultiPolygon([self.arrow, *self.scale_bar.geoms]))]
 
 
 def label_lines(layout: Layout, options: RenderOptions, version: str) -> list[tuple[str, str]]:

@@ -30,7 +30,7 @@ from shapely.geometry import MultiPolygon, Polygon, box
 
 from maskgen.errors import FileFormatError
 from maskgen.layout import Layout
-from maskgen.render._annotate import annotate
+from maskgen.render._annotate import annotate, glyph_rings
 from maskgen.render._frame import Page, dumps, file_metadata, loads, unmirror_axis
 from maskgen.measurable import check_measurable, unmeasurable
 from maskgen.render._polygons import (mirror_points, mirror_x, polygon_rings,
@@ -72,6 +72,38 @@ def _add_rings(msp, rings, layer: str, tags=None) -> None:
             entity.set_xdata(APPID, [(1000, t) for t in tags[k]])
 
 
+def glyph_block_name(char: str) -> str:
+    """Name of the block holding one character's glyph (R12 names: A-Z 0-9 _ $ -)."""
+    return f"MASKGEN_GLYPH_{ord(char):02X}"
+
+
+def _add_glyphs(doc, placed: list[tuple[str, float, float, float]],
+                axis: float | None) -> list[np.ndarray]:
+    """Each distinct character once, as a BLOCK; every occurrence INSERTed on LABELS and
+    on DRAWN.  ``placed``: ``(char, x_mm, y_mm, size_mm)`` before mirroring.
+
+    The block's polylines are on layer ``0``, which DXF readers draw on the layer of the
+    INSERT, so the one glyph shows on both layers.  A mirrored file holds mirrored
+    glyphs, so every INSERT has plain positive scales (no negative scale for a CAM
+    program to get wrong).  Returns the corners of every placed glyph's box (for the
+    drawing extents).
+    """
+    msp = doc.modelspace()
+    flip = 1.0 if axis is None else -1.0
+    shapes = {c: [r * (flip, 1.0) for r in glyph_rings(c)] for c, *_ in placed}
+    for char, rings in sorted(shapes.items()):
+        _add_rings(doc.blocks.new(glyph_block_name(char)), rings, "0")
+    corners = []
+    for char, x, y, size in placed:
+        (px, py), = mirror_points(np.array([[x, y]]), axis)
+        rings = np.vstack(shapes[char])
+        corners.append(np.array([px, py]) + size * np.vstack([rings.min(axis=0), rings.max(axis=0)]))
+        for layer in ("LABELS", "DRAWN"):
+            msp.add_blockref(glyph_block_name(char), (px, py),
+                             dxfattribs={"layer": layer, "xscale": size, "yscale": size})
+    return corners
+
+
 def dxf_bytes(layout: Layout, options: RenderOptions, provenance: Mapping[str, Any]) -> bytes:
     """Render ``layout`` as DXF R12 (bytes, cp1252 text).
 
@@ -106,12 +138,19 @@ def dxf_bytes(layout: Layout, options: RenderOptions, provenance: Mapping[str, A
     _add_rings(msp, [r for _, _, r in lit_rings], "LIT",
                [(f"ring={'exterior' if ext else 'hole'}", f"polygon={k}") for k, ext, _ in lit_rings])
     marks = [mirror_points(r, axis) for r in notes.mark_rings()]
-    labels = [mirror_points(r, axis) for r in notes.label_rings()]
+    shapes = [mirror_points(r, axis) for r in notes.shape_rings()]
     _add_rings(msp, marks, "MARKS")
-    _add_rings(msp, labels, "LABELS")
+    _add_rings(msp, shapes, "LABELS")
+    glyph_extents = _add_glyphs(doc, [(ch, x, y, t.size_mm) for t in notes.texts
+                                      for ch, x, y in t.glyphs()], axis)
     opaque = sheet.difference(lit) if options.tone is Tone.LIT_CLEAR else lit
     pieces = [np.asarray(p.exterior.coords) for p in split_holes(opaque)]
-    _add_rings(msp, pieces + marks + labels, "DRAWN")
+    _add_rings(msp, pieces + marks + shapes, "DRAWN")
+    everything = [r for _, _, r in polygon_rings(sheet)] + [r for _, _, r in lit_rings] + marks + shapes
+    extent = np.vstack([np.vstack(everything)[:, :2], *glyph_extents])
+    # ezdxf copies the model space's extents into $EXTMIN/$EXTMAX as it writes
+    msp.dxf.extmin = (*extent.min(axis=0).tolist(), 0.0)
+    msp.dxf.extmax = (*extent.max(axis=0).tolist(), 0.0)
 
     text = dumps(file_metadata(provenance, options, page))
     chunks = [text[i:i + CHUNK] for i in range(0, len(text), CHUNK)]

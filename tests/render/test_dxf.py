@@ -33,10 +33,13 @@ def test_r12_header_in_mm(layouts):
 def test_only_closed_zero_width_polylines(layouts):
     _, doc = render(layouts["snap_ellipse_outside"], scale_bar=True, label=True)
     kinds = {e.dxftype() for e in doc.modelspace()}
-    assert kinds == {"POLYLINE", "POINT"}
-    for e in doc.modelspace().query("POLYLINE"):
-        assert e.is_closed and e.is_2d_polyline
+    assert kinds == {"POLYLINE", "POINT", "INSERT"}
+    assert {e.dxf.layer for e in doc.modelspace().query("INSERT")} == {"LABELS", "DRAWN"}
+    glyphs = [e for b in doc.blocks if b.name.startswith("MASKGEN_GLYPH_") for e in b]
+    for e in [*doc.modelspace().query("POLYLINE"), *glyphs]:
+        assert e.dxftype() == "POLYLINE" and e.is_closed and e.is_2d_polyline
         assert e.dxf.get("default_start_width", 0) == 0 and e.dxf.get("default_end_width", 0) == 0
+    assert glyphs and {e.dxf.layer for e in glyphs} == {"0"}  # drawn on the INSERT's layer
     (point,) = doc.modelspace().query("POINT")
     assert point.dxf.layer == "META"
     assert {layer.dxf.name for layer in doc.layers} >= {"SHEET", "LIT", "MARKS", "LABELS", "DRAWN", "META"}
@@ -54,6 +57,64 @@ def test_drawn_is_the_opaque_region_in_hole_free_pieces(layouts, tone):
     assert sum(p.area for p in pieces) == pytest.approx(opaque.area, rel=1e-12)  # no overlaps
     if tone is Tone.LIT_CLEAR:
         assert len(pieces) >= 2  # the ring around the ellipse was split
+
+
+def _exploded(doc, layer: str) -> list[np.ndarray]:
+    """Rings on ``layer`` with every INSERT expanded (what a shop's CAM sees)."""
+    rings = []
+    for e in doc.modelspace().query(f"*[layer=='{layer}']"):
+        parts = e.virtual_entities() if e.dxftype() == "INSERT" else [e]
+        rings += [np.array([tuple(v)[:2] for v in p.points()]) for p in parts]
+    return rings
+
+
+def assert_same_rings(got, expected, atol=1e-9):
+    """The same rings, vertex for vertex, in any order (matched by centroid and size)."""
+    assert len(got) == len(expected)
+
+    def where(r):
+        c = shapely.Polygon(r).centroid
+        return [c.x, c.y]
+    centres = np.array([where(r) for r in got])
+    sizes = np.array([len(r) for r in got])
+    for ring in expected:
+        distance = np.abs(centres - where(ring)).sum(axis=1) + 1e9 * (sizes != len(ring))
+        np.testing.assert_allclose(got[int(np.argmin(distance))], ring, rtol=0, atol=atol)
+
+
+@pytest.mark.parametrize("mirror", [False, True])
+def test_each_glyph_once_on_labels_and_drawn(layouts, mirror):
+    from maskgen.render._annotate import annotate
+    from maskgen.render._frame import Page
+    from maskgen.render._polygons import mirror_points
+
+    layout = layouts["array_2x3"]
+    data, doc = render(layout, mirror=mirror)
+    options = RenderOptions(mirror=mirror)
+    page = Page.around(layout.sheet.bounds, options.margin_mm)
+    notes = annotate(layout, options, page, provenance_for(layout)["maskgen_version"])
+    axis = page.mirror_axis_x_mm if mirror else None
+    expected = [mirror_points(r[:-1], axis) for r in notes.label_rings()]
+    chars = {c for t in notes.texts for c in t.ascii if not c.isspace()}
+    blocks = [b for b in doc.blocks if b.name.startswith("MASKGEN_GLYPH_")]
+    assert len(blocks) == len(chars)  # one block per distinct character
+    assert data.count(b"\nVERTEX\n") < sum(len(r) for r in expected)  # glyph vertices stored once
+    assert_same_rings(_exploded(doc, "LABELS"), expected)  # arrow, bar, glyphs expanded
+
+    def refs(layer):
+        return sorted((e.dxf.name, tuple(e.dxf.insert), e.dxf.xscale, e.dxf.yscale)
+                      for e in doc.modelspace().query(f"INSERT[layer=='{layer}']"))
+    assert refs("DRAWN") == refs("LABELS") and len(refs("DRAWN")) > len(chars)
+
+
+def test_extents_in_the_header_bound_everything_drawn(layouts):
+    layout = layouts["cone"]
+    _, doc = render(layout, mirror=True)
+    points = np.vstack([r for layer in ("SHEET", "LIT", "MARKS", "LABELS", "DRAWN")
+                        for r in _exploded(doc, layer)])
+    np.testing.assert_allclose(doc.header["$EXTMIN"][:2], points.min(axis=0), atol=1e-9)
+    np.testing.assert_allclose(doc.header["$EXTMAX"][:2], points.max(axis=0), atol=1e-9)
+    assert not doc.audit().has_errors
 
 
 def test_lit_rings_carry_tags(layouts):

@@ -84,7 +84,7 @@ def test_frames_html(run, tmp_path):
 def test_frames_html_of_a_grey_disk_shows_its_forward_shape(run, tmp_path):
     (tmp_path / "cap.toml").write_text('pattern = "disk"\ntarget = "sphere"\nradius = 10.0\n'
                                        'curvature_radius = 7.0\ncalibration = "demo"\n', encoding="utf-8")
-    result = run("frames", "cap.toml", "--device", "lcr6500", "--exposure", "30", "--out", "fr", "--html", "cap.html")
+    result = run("frames", "cap.toml", "--device", "lcr4500", "--exposure", "30", "--out", "fr", "--html", "cap.html")
     assert result.exit_code == 0, result.output
     page = (tmp_path / "cap.html").read_text(encoding="utf-8")
     assert "forward isometry of the requested intensity through the material curve" in page

@@ -4,6 +4,11 @@ Both curves are measured, noisy and monotone: replicates are averaged into bins,
 the bins are checked for monotonicity against their standard errors, wiggles within
 noise are removed by isotonic regression, and the result is interpolated by PCHIP
 (monotone by construction) and inverted exactly by a safeguarded Newton iteration.
+
+The noise a reversal is judged against never comes from a monotone fit (which would
+absorb the reversal into its residuals and so never find one): it is the scatter of
+replicates, or, without enough of them, the scatter of each bin about the line through
+its neighbours (:func:`local_noise`).
 """
 from __future__ import annotations
 
@@ -108,14 +113,27 @@ def at_bounds(names, values, bounds) -> list[str]:
 
 
 def group_replicates(x: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
-    """Sort order and bin index of each point; neighbours closer than ``tol`` share a bin.
+    """Sort order and bin index of each point; no bin spans more than ``tol``.
 
     Returns ``(order, bin_of_sorted)``: ``x[order]`` is sorted and
-    ``bin_of_sorted[k]`` is the bin of ``x[order][k]`` (chains of gaps <= tol merge).
+    ``bin_of_sorted[k]`` is the bin of ``x[order][k]``.  A gap over ``tol`` starts a new
+    bin, and within a run of closer points a new bin starts every ``tol`` from the
+    run's first point, so neighbours cannot chain: 100,000 points 0.0002 apart with a
+    0.02 tolerance made one bin, and now make 1,000.
     """
     order = np.argsort(x, kind="stable")
-    gaps = np.diff(x[order])
-    return order, np.concatenate([[0], np.cumsum(gaps > tol)])
+    xs = x[order]
+    if xs.size == 0:
+        return order, np.zeros(0, dtype=np.int64)
+    run = np.concatenate([[0], np.cumsum(np.diff(xs) > tol)])
+    starts = np.flatnonzero(np.concatenate([[True], np.diff(run) > 0]))
+    first = np.repeat(xs[starts], np.diff(np.append(starts, xs.size)))
+    if tol > 0:
+        step = np.floor((xs - first) / tol * (1 - 1e-12)).astype(np.int64)
+    else:
+        step = np.zeros(xs.size, dtype=np.int64)
+    key_change = np.concatenate([[False], (np.diff(run) > 0) | (np.diff(step) != 0)])
+    return order, np.cumsum(key_change)
 
 
 def bin_replicates(x: np.ndarray, y: np.ndarray, tol: float) -> tuple[np.ndarray, ...]:
@@ -141,49 +159,78 @@ def pooled_std(std: np.ndarray, count: np.ndarray) -> tuple[float, int]:
     return math.sqrt(float(np.nansum(dof * std**2)) / total), total
 
 
-def residual_noise(residuals: np.ndarray, n_params: int) -> float:
-    """Noise of one point from fit residuals: ``1.4826 * MAD``, corrected for the fitted parameters.
-
-    Robust, so an outlier that reverses the trend cannot inflate the noise it is
-    judged against.
-    """
-    r = np.asarray(residuals, float)
-    mad = float(np.median(np.abs(r - np.median(r))))
-    return 1.4826 * mad * math.sqrt(r.size / max(r.size - n_params, 1))
-
-
 #: Fewer within-bin degrees of freedom than this and the replicates alone do not set the noise.
 MIN_REPLICATE_DOF = 5
 #: Points :func:`solve_increasing` iterates on at a time (elementwise: any size gives the
 #: same result; this one keeps its arrays in cache).
 SOLVE_CHUNK = 1 << 15
+#: Largest noise accepted, as a fraction of the response range the bins span, when the
+#: bins reverse anywhere and the noise is not measured by replicates: noisier data do not
+#: determine a monotone curve (the inverse would be uncertain by as much).
+MAX_NOISE_FRACTION = 0.1
 
 
-def estimate_noise(std: np.ndarray, count: np.ndarray, residuals: np.ndarray | None,
-                   n_params: int, source: str) -> tuple[float, str]:
-    """Noise of one point, and where it came from.
+def local_noise(x: np.ndarray, mean: np.ndarray, count: np.ndarray) -> float:
+    """Noise of one point from each bin's deviation from the line through its neighbours.
+
+    A local linear smoother, not constrained to be monotone and fitted to nothing::
+
+        e_i = a_i y_{i-1} + (1 - a_i) y_{i+1} - y_i,   a_i = (x_{i+1} - x_i) / (x_{i+1} - x_{i-1})
+
+    has variance ``noise**2 (a_i**2 / n_{i-1} + (1 - a_i)**2 / n_{i+1} + 1 / n_i)`` for
+    bins of ``n`` points (Gasser, Sroka and Jennen-Steinmetz 1986); the noise is the
+    robust scale ``1.4826 * median(|e_i| / sqrt(...))``, so one reading that reverses the
+    trend cannot inflate the noise it is judged against.  A generalised-cross-validation
+    smoothing spline was tried and not kept: it nearly interpolates 25 noisy points now
+    and then and reports a tenth of their noise (false refusals).
+
+    Parameters
+    ----------
+    x : (B,) float64
+        Increasing bin stimuli, ``B >= 3``.
+    mean : (B,) float64
+        Bin means.
+    count : (B,) int64
+        Points per bin.
+    """
+    x, y, n = (np.asarray(v, float) for v in (x, mean, count))
+    a = (x[2:] - x[1:-1]) / (x[2:] - x[:-2])
+    b = 1.0 - a
+    e = a * y[:-2] + b * y[2:] - y[1:-1]
+    scale = np.sqrt(a ** 2 / n[:-2] + b ** 2 / n[2:] + 1.0 / n[1:-1])
+    return 1.4826 * float(np.median(np.abs(e) / scale))
+
+
+def estimate_noise(std: np.ndarray, count: np.ndarray, x: np.ndarray, mean: np.ndarray,
+                   source: str) -> tuple[float, str]:
+    """Noise of one point, and where it came from; never from a monotone fit.
 
     The pooled within-bin standard deviation when the replicates give at least
-    ``MIN_REPLICATE_DOF`` degrees of freedom; otherwise the robust scale of the parametric
-    fit's ``residuals`` (``None`` if that fit failed), or the larger of the two when a few
-    replicates exist, so one pair that happens to agree cannot make every wiggle
+    ``MIN_REPLICATE_DOF`` degrees of freedom; otherwise the scatter about the local
+    line through neighbouring bins (:func:`local_noise`), or the larger of the two when
+    a few replicates exist, so one pair that happens to agree cannot make every wiggle
     "beyond noise".
 
     Raises
     ------
     CalibrationError
-        With neither enough replicates nor a parametric fit.
+        With neither enough replicates nor four bins.
     """
     pooled, dof = pooled_std(std, count)
     if dof >= MIN_REPLICATE_DOF:
         return pooled, "replicates"
-    if residuals is None or residuals.size <= n_params:
-        raise CalibrationError(f"{source}: too few replicates ({dof} degrees of freedom) and no "
-                               "parametric fit to estimate the noise from")
-    from_fit = residual_noise(residuals, n_params)
-    if dof > 0 and pooled > from_fit:
+    if x.size < 4:
+        raise CalibrationError(f"{source}: too few replicates ({dof} degrees of freedom) and "
+                               f"{x.size} distinct stimuli; at least 4 are needed to estimate "
+                               "the noise")
+    local = local_noise(x, mean, count)
+    if dof > 0 and pooled > local:
         return pooled, "replicates"
-    return from_fit, "parametric fit residuals"
+    return local, LOCAL_NOISE
+
+
+#: ``Bins.noise_source`` of :func:`local_noise`.
+LOCAL_NOISE = "scatter about neighbouring bins"
 
 
 def standard_errors(std: np.ndarray, count: np.ndarray, noise_std: float) -> np.ndarray:
@@ -192,17 +239,18 @@ def standard_errors(std: np.ndarray, count: np.ndarray, noise_std: float) -> np.
     return s / np.sqrt(count)
 
 
-def check_monotone(x: np.ndarray, mean: np.ndarray, sem: np.ndarray, *, increasing: bool,
-                   n_sigma: float, quantity: str, x_label: str) -> None:
-    """Refuse bins whose means reverse the expected direction by more than ``n_sigma``.
+def monotone_problem(x: np.ndarray, mean: np.ndarray, sem: np.ndarray, noise: float,
+                     noise_source: str, *, increasing: bool, n_sigma: float, quantity: str,
+                     x_label: str, unit: str = "") -> str | None:
+    """Why the bins are not a monotone curve within their noise, or ``None``.
 
-    Every pair ``i < j`` is compared, so a slow drift against the trend that no single
-    step reveals is also caught.  Plateaus (equal means) are accepted.
-
-    Raises
-    ------
-    CalibrationError
-        Naming the two bins and the size of the reversal in combined standard errors.
+    Two tests.  Every pair ``i < j`` of bins is compared, so a slow drift against the
+    trend that no single step reveals is also caught, and a reversal beyond
+    ``n_sigma`` combined standard errors is one (plateaus are accepted).  And where
+    the bins reverse at all and the noise is not measured by replicates, it must be
+    at most :data:`MAX_NOISE_FRACTION` of the range the bin means span: six readings
+    zig-zagging between 0.5 and 0.99 are as well explained by scatter as by a
+    zig-zag, and a scatter half the range says the data do not determine a curve.
     """
     sign = 1.0 if increasing else -1.0
     reversal = sign * (mean[:, None] - mean[None, :])  # > 0: bin i beyond later bin j
@@ -214,12 +262,48 @@ def check_monotone(x: np.ndarray, mean: np.ndarray, sem: np.ndarray, *, increasi
     i, j = np.unravel_index(np.argmax(z), z.shape)
     if z[i, j] > n_sigma:
         trend, against = ("increase", "falls") if increasing else ("decrease", "rises")
-        raise CalibrationError(
-            f"{quantity} must {trend} as {x_label} increases (plateaus allowed), but "
-            f"{against} from {mean[i]:.6g} +- {sem[i]:.2g} at {x_label}={x[i]:.6g} to "
-            f"{mean[j]:.6g} +- {sem[j]:.2g} at {x_label}={x[j]:.6g}: a reversal of "
-            f"{z[i, j]:.3g} combined standard errors (at most {n_sigma:g} allowed as noise)"
-        )
+        return (f"{quantity} must {trend} as {x_label} increases (plateaus allowed), but "
+                f"{against} from {mean[i]:.6g} +- {sem[i]:.2g} at {x_label}={x[i]:.6g} to "
+                f"{mean[j]:.6g} +- {sem[j]:.2g} at {x_label}={x[j]:.6g}: a reversal of "
+                f"{z[i, j]:.3g} combined standard errors (at most {n_sigma:g} allowed as noise)")
+    span = float(np.max(mean) - np.min(mean))
+    if noise_source == LOCAL_NOISE and np.max(reversal[later], initial=0.0) > 0 and not (
+            noise <= MAX_NOISE_FRACTION * span):
+        return (f"{quantity} scatters by {noise:.3g}{unit} ({noise_source}), "
+                f"{noise / span:.0%} of the range {span:.3g}{unit} its bins span (at most "
+                f"{MAX_NOISE_FRACTION:.0%}): the data do not determine a monotone curve")
+    return None
+
+
+def accept_non_monotone(problem: str | None, allow: bool) -> tuple[str, ...]:
+    """The warnings a curve carries: none, or ``problem`` when ``allow``; refuses otherwise.
+
+    Raises
+    ------
+    CalibrationError
+        ``problem``, saying how to accept the data anyway.
+    """
+    if problem is None:
+        return ()
+    if not allow:
+        raise CalibrationError(f"{problem}; measure replicates, or pass --allow-non-monotone "
+                               "to use it anyway (every design made with it will say so)")
+    return (f"non-monotone calibration accepted with --allow-non-monotone: {problem}",)
+
+
+def check_monotone(x: np.ndarray, mean: np.ndarray, sem: np.ndarray, *, increasing: bool,
+                   n_sigma: float, quantity: str, x_label: str) -> None:
+    """:func:`monotone_problem`'s reversal test, raising.
+
+    Raises
+    ------
+    CalibrationError
+        Naming the two bins and the size of the reversal in combined standard errors.
+    """
+    problem = monotone_problem(x, mean, sem, 0.0, "", increasing=increasing, n_sigma=n_sigma,
+                               quantity=quantity, x_label=x_label)
+    if problem:
+        raise CalibrationError(problem)
 
 
 def isotonic(y: np.ndarray, weights: np.ndarray, *, increasing: bool) -> np.ndarray:

@@ -96,6 +96,13 @@ class Calibration:
         if self.material is not None and self.projector is not None:
             self.intensity_domain_mw_cm2  # refuse disjoint ranges now, not at first use
 
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """What every design made with this calibration must repeat (e.g. a non-monotone
+        curve accepted with ``allow_non_monotone``), material part first."""
+        return tuple(w for part in (self.material, self.projector) if part is not None
+                     for w in part.warnings)
+
     def with_material(self, material: MaterialCalibration) -> "Calibration":
         return replace(self, material=material)
 

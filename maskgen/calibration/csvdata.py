@@ -20,9 +20,11 @@ column and the offending text.
 from __future__ import annotations
 
 import csv
+import gc
 import math
 import os
 import re
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,6 +40,19 @@ MAX_INTENSITY_MW_CM2 = 1e5
 
 _NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
 _NON_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
+
+
+@contextmanager
+def _no_gc():
+    """Pause the cyclic garbage collector: a million rows are millions of small lists,
+    and collections triggered by their creation took three quarters of a parse."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,6 +153,11 @@ def _check_point(source: str, arr: np.ndarray, bad: np.ndarray, name: str, rule:
 # -- parsing ---------------------------------------------------------------------------
 def _table(text: str, source: str) -> tuple[list[str], list[tuple[int, list[str]]]]:
     """Header names (lower case) and ``(line number, fields)`` of each data row."""
+    with _no_gc():
+        return _read_table(text, source)
+
+
+def _read_table(text: str, source: str) -> tuple[list[str], list[tuple[int, list[str]]]]:
     lines = text.lstrip("\ufeff").splitlines()
     content = [(n, line) for n, line in enumerate(lines, start=1)
                if line.strip() and not line.lstrip().startswith("#")]
@@ -153,6 +173,12 @@ def _table(text: str, source: str) -> tuple[list[str], list[tuple[int, list[str]
     if duplicates:
         raise CalibrationError(
             f"{source} line {content[0][0]}: column {duplicates[0]!r} appears twice")
+    width = len(header)
+    blank = " " if delimiter == "\t" else " \t"
+    if all(len(r) == width for r in rows[1:]) and not any(
+            c in line for _, line in content[1:] for c in blank):
+        # nothing to strip or pad (the usual machine-written file): same rows, one pass
+        return header, [(n, r) for (n, _), r in zip(content[1:], rows[1:]) if any(r)]
     data = []
     for (number, _), fields in zip(content[1:], rows[1:]):
         fields = [f.strip() for f in fields]
@@ -187,8 +213,19 @@ def _number(text: str, source: str, line: int, column: str) -> float:
 
 def _column(header, data, name, source) -> tuple[np.ndarray, list[int]]:
     k = header.index(name)
-    return (np.array([_number(f[k], source, n, name) for n, f in data], dtype=float),
-            [n for n, _ in data])
+    with _no_gc():
+        tokens = [f[k] for _, f in data]
+        lines = [n for n, _ in data]
+        joined = "\n".join(tokens)
+        # float() also reads "1_000", "nan" and non-ASCII digits; those go the long way
+        if tokens and joined.isascii() and "_" not in joined:
+            try:
+                values = np.array(tokens, dtype=float)
+            except ValueError:
+                values = None
+            if values is not None and np.all(np.isfinite(values)):
+                return values, lines
+        return (np.array([_number(f[k], source, n, name) for n, f in data], dtype=float), lines)
 
 
 def _require(header: list[str], need: list[str], source: str, usage: str) -> None:

@@ -108,8 +108,25 @@ class HillFit:
         return hill_lambda(intensity_mw_cm2, self.delta, self.i50_mw_cm2, self.n)
 
 
-def fit_hill(intensity: np.ndarray, lam: np.ndarray) -> HillFit:
-    """Bounded least-squares Hill fit to raw points (intensity mW/cm², lambda_par)."""
+#: Above this many points the Hill fit runs on the replicate bins (means weighted by
+#: their counts), which estimates the same parameters: 1e6 raw points took 5 s.
+MAX_RAW_POINTS = 20_000
+
+
+def fit_hill(intensity: np.ndarray, lam: np.ndarray, bins=None) -> HillFit:
+    """Bounded least-squares Hill fit to raw points (intensity mW/cm², lambda_par).
+
+    ``bins``, ``(x, mean, count)`` of the replicate bins, is used instead of the raw
+    points when there are more than :data:`MAX_RAW_POINTS`: least squares on the means
+    weighted by ``count`` differs from the raw fit only by the model's variation inside
+    a bin, and the covariance is scaled by the residuals of the means as it is by the raw
+    residuals.  The quality is always measured on the raw points.
+    """
+    raw_intensity, raw_lam = intensity, lam
+    sigma = None
+    if bins is not None and intensity.size > MAX_RAW_POINTS:
+        intensity, lam, count = (np.asarray(v, float) for v in bins)
+        sigma = 1.0 / np.sqrt(count)
     top = float(intensity.max())
     depth = float(np.clip(1.0 - lam.min(), 0.02, 0.95))
     bounds = ([1e-9, top * 1e-9, _N_BOUNDS[0]], [1.0 - 1e-9, top * 1e3, _N_BOUNDS[1]])
@@ -125,11 +142,12 @@ def fit_hill(intensity: np.ndarray, lam: np.ndarray) -> HillFit:
             warnings.simplefilter("always", OptimizeWarning)
             popt, pcov, info, _, _ = curve_fit(
                 lambda x, d, c, n: hill_lambda(x, d, c, n), intensity, lam, p0=p0, bounds=bounds,
-                jac=lambda x, d, c, n: _hill_jacobian(x, d, c, n), full_output=True, max_nfev=2000)
+                sigma=sigma, jac=lambda x, d, c, n: _hill_jacobian(x, d, c, n), full_output=True,
+                max_nfev=2000)
         if any(issubclass(w.category, OptimizeWarning) for w in caught):
             status, message = 2, "converged, but the parameter covariance could not be estimated"
     except (RuntimeError, ValueError) as exc:
-        quality = fit.FitQuality.from_fit(lam, np.full_like(lam, np.nan), 3)
+        quality = fit.FitQuality.from_fit(raw_lam, np.full_like(raw_lam, np.nan), 3)
         return HillFit(*nan3, np.full(3, math.inf), np.full((3, 3), math.inf), False, 3,
                        f"Hill fit failed: {exc}".replace("\n", " "), 0, quality)
     stderr = np.sqrt(np.abs(np.diag(pcov)))
@@ -139,6 +157,6 @@ def fit_hill(intensity: np.ndarray, lam: np.ndarray) -> HillFit:
     if at_bound and status == 0:
         status = 1
         message = f"converged with {', '.join(at_bound)} at its bound; uncertainty unreliable"
-    quality = fit.FitQuality.from_fit(lam, hill_lambda(intensity, *popt), 3)
+    quality = fit.FitQuality.from_fit(raw_lam, hill_lambda(raw_intensity, *popt), 3)
     return HillFit(float(popt[0]), float(popt[1]), float(popt[2]), stderr, pcov, True, status,
                    message, int(info.get("nfev", 0)), quality)

@@ -109,6 +109,9 @@ class MaterialCalibration:
         Intensities closer than this were treated as replicates, mW/cm².
     monotone_sigma : float
         Reversals up to this many combined standard errors were accepted as noise.
+    warnings : tuple of str
+        What a user of this curve must be told: non-monotone data accepted with
+        ``allow_non_monotone`` (stored in the calibration file, repeated by every design).
     """
 
     data: MaterialData
@@ -119,9 +122,11 @@ class MaterialCalibration:
     metadata: CalibrationMetadata = CalibrationMetadata()
     intensity_tol_mw_cm2: float = 0.0
     monotone_sigma: float = 3.0
+    warnings: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "model", _model(self.model))
+        object.__setattr__(self, "warnings", tuple(str(w) for w in self.warnings))
         if not np.array_equal(self.pchip.knots_mw_cm2, self.bins.x):
             raise CalibrationError("PCHIP knots must sit at the bin intensities")
         if self.model is MaterialModel.HILL and not self.hill.success:
@@ -163,6 +168,7 @@ class MaterialCalibration:
             f"({b.noise_source})",
             f"  pchip: R2={self.pchip.quality.r_squared:.5f} rms={self.pchip.quality.rms:.3g}",
             f"  hill:  {hill}",
+            *(f"  warning: {w}" for w in self.warnings),
         ])
 
     def _curve(self, intensity: np.ndarray) -> np.ndarray:
@@ -233,7 +239,8 @@ def fit_material(data: MaterialData, *, model: MaterialModel | str = MaterialMod
                  intensity_tol_mw_cm2: float | None = None, monotone_sigma: float = 3.0,
                  wavelength_nm: float | None = None, temperature_c: float | None = None,
                  exposure_s: float | None = None, date: str | None = None,
-                 sample: str | None = None, anchor_unlit: bool = True) -> MaterialCalibration:
+                 sample: str | None = None, anchor_unlit: bool = True,
+                 allow_non_monotone: bool = False) -> MaterialCalibration:
     """Fit the material curve intensity -> lambda_par to lab data.
 
     Parameters
@@ -251,6 +258,10 @@ def fit_material(data: MaterialData, *, model: MaterialModel | str = MaterialMod
     wavelength_nm, temperature_c, exposure_s, date, sample
         Measurement conditions (nm, °C, s, ISO date, text).  ``exposure_s`` and
         ``sample`` default to the data's own columns.
+    allow_non_monotone : bool
+        Accept data that are not monotone within their noise: the curve is still made
+        monotone (isotonic regression) and the reason is kept in ``warnings``, which the
+        calibration file stores and every design using it repeats.
     anchor_unlit : bool
         When the data include intensity 0, pin the PCHIP curve to lambda_par = 1 there:
         lambda_par is measured against the unlit sheet, so 1 is exact at zero stimulus
@@ -291,12 +302,13 @@ def fit_material(data: MaterialData, *, model: MaterialModel | str = MaterialMod
         raise CalibrationError(
             f"{data.source}: {x.size} distinct intensities; the Hill fit has "
             f"{len(HILL_PARAMETERS)} parameters and needs at least {MIN_INTENSITIES}")
-    hill = fit_hill(intensity, lam)
-    residuals = hill.quality.residuals if hill.success else None
-    noise, source = fit.estimate_noise(std, count, residuals, 3, data.source)
+    hill = fit_hill(intensity, lam, bins=(x, mean, count))
+    noise, source = fit.estimate_noise(std, count, x, mean, data.source)
     sem = fit.standard_errors(std, count, noise)
-    fit.check_monotone(x, mean, sem, increasing=False, n_sigma=monotone_sigma,
-                       quantity=f"{data.source}: lambda_par", x_label="intensity_mw_cm2")
+    problem = fit.monotone_problem(x, mean, sem, noise, source, increasing=False,
+                                   n_sigma=monotone_sigma, quantity=f"{data.source}: lambda_par",
+                                   x_label="intensity_mw_cm2")
+    warnings = fit.accept_non_monotone(problem, allow_non_monotone)
     knots = fit.isotonic(mean, fit.isotonic_weights(sem, mean), increasing=False)
     if anchor_unlit and x[0] <= tol:
         knots = np.minimum(knots, 1.0)
@@ -305,4 +317,5 @@ def fit_material(data: MaterialData, *, model: MaterialModel | str = MaterialMod
     at_points = fit.pchip(x, knots)(np.clip(intensity, x[0], x[-1]))
     curve = PchipCurve(x, knots, fit.FitQuality.from_fit(lam, at_points, x.size))
     bins = fit.Bins(x, mean, std, sem, count, noise, source)
-    return MaterialCalibration(data, bins, curve, hill, model, metadata, tol, float(monotone_sigma))
+    return MaterialCalibration(data, bins, curve, hill, model, metadata, tol, float(monotone_sigma),
+                               warnings)

@@ -102,6 +102,9 @@ class ProjectorCalibration:
         Whether the readings were taken through the video input (``video``, the
         default) or in a DMD pattern mode (``patterns``); decides how
         ``maskgen frames`` may use the curve (see :mod:`maskgen.projector.dose`).
+    warnings : tuple of str
+        Non-monotone readings accepted with ``allow_non_monotone`` (stored, repeated by
+        every design).
     """
 
     data: ProjectorData
@@ -113,9 +116,11 @@ class ProjectorCalibration:
     metadata: CalibrationMetadata = CalibrationMetadata()
     monotone_sigma: float = 3.0
     measured_in: MeasuredIn = MeasuredIn.VIDEO
+    warnings: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "model", _model(self.model))
+        object.__setattr__(self, "warnings", tuple(str(w) for w in self.warnings))
         object.__setattr__(self, "measured_in", check_measured_in(self.measured_in))
         object.__setattr__(self, "bits", check_bits(self.bits))
         if not np.array_equal(self.table.knots_grey, self.bins.x):
@@ -156,6 +161,7 @@ class ProjectorCalibration:
             f"  noise {b.noise_std:.3g} mW/cm2 ({b.noise_source})",
             f"  table: R2={self.table.quality.r_squared:.6f}",
             f"  gamma: {gamma}",
+            *(f"  warning: {w}" for w in self.warnings),
         ])
 
     def _curve(self, grey_measured: np.ndarray) -> np.ndarray:
@@ -223,7 +229,8 @@ def fit_projector(data: ProjectorData, *, model: ProjectorModel | str = Projecto
                   bits: int | None = None, monotone_sigma: float = 3.0,
                   wavelength_nm: float | None = None,
                   date: str | None = None,
-                  measured_in: MeasuredIn | str = MeasuredIn.VIDEO) -> ProjectorCalibration:
+                  measured_in: MeasuredIn | str = MeasuredIn.VIDEO,
+                  allow_non_monotone: bool = False) -> ProjectorCalibration:
     """Fit the projector response grey -> intensity to power-meter readings.
 
     Parameters
@@ -243,6 +250,9 @@ def fit_projector(data: ProjectorData, *, model: ProjectorModel | str = Projecto
     measured_in : {"video", "patterns"}
         How the levels were shown while the meter read them: grey frames through the
         video input, or a DMD pattern mode.
+    allow_non_monotone : bool
+        Accept readings that do not rise monotonically within their noise (made
+        monotone, the reason kept in ``warnings``).
 
     Returns
     -------
@@ -276,11 +286,13 @@ def fit_projector(data: ProjectorData, *, model: ProjectorModel | str = Projecto
             f"{data.source}: {x.size} distinct grey levels; the gamma fit has "
             f"{len(GAMMA_PARAMETERS)} parameters and needs at least {MIN_GREYS}")
     gamma = fit_gamma(grey, intensity, float(g_max))
-    residuals = gamma.quality.residuals if gamma.success else None
-    noise, source = fit.estimate_noise(std, count, residuals, 4, data.source)
+    noise, source = fit.estimate_noise(std, count, x, mean, data.source)
     sem = fit.standard_errors(std, count, noise)
-    fit.check_monotone(x, mean, sem, increasing=True, n_sigma=monotone_sigma,
-                       quantity=f"{data.source}: intensity_mw_cm2", x_label="grey")
+    problem = fit.monotone_problem(x, mean, sem, noise, source, increasing=True,
+                                   n_sigma=monotone_sigma,
+                                   quantity=f"{data.source}: intensity_mw_cm2", x_label="grey",
+                                   unit=" mW/cm2")
+    warnings = fit.accept_non_monotone(problem, allow_non_monotone)
     knots = fit.isotonic(mean, fit.isotonic_weights(sem, mean), increasing=True)
     if not knots[-1] - knots[0] > 1e-9 * knots[-1]:
         raise CalibrationError(
@@ -294,4 +306,4 @@ def fit_projector(data: ProjectorData, *, model: ProjectorModel | str = Projecto
     table = ProjectorTable(x, knots, fit.FitQuality.from_fit(intensity, at_points, x.size))
     bins = fit.Bins(x, mean, std, sem, count, noise, source)
     return ProjectorCalibration(data, bins, table, gamma, model, bits, metadata,
-                                float(monotone_sigma), mode)
+                                float(monotone_sigma), mode, warnings)

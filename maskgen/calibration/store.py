@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -58,10 +59,21 @@ def _list(arr) -> list:
     arr = np.asarray(arr)
     if arr.dtype.kind in "iu":
         return arr.tolist()
+    if arr.dtype.kind == "f" and np.all(np.isfinite(arr)):
+        return arr.tolist()  # the same floats, without a Python call per value
     return [_list(row) for row in arr] if arr.ndim > 1 else [_num(v) for v in arr]
 
 
 def _array(values, missing: float = math.nan) -> np.ndarray:
+    try:
+        arr = np.array(values, dtype=float)  # None reads as nan; JSON here holds no NaN
+    except (TypeError, ValueError):
+        arr = None
+    if arr is not None:
+        if not math.isnan(missing):
+            arr[np.isnan(arr)] = missing
+        return arr
+
     def conv(v):
         return [conv(x) for x in v] if isinstance(v, list) else (missing if v is None else float(v))
     return np.array(conv(values), dtype=float)
@@ -125,6 +137,7 @@ def material_to_dict(m: MaterialCalibration) -> dict:
                   "knots_lambda_par": _list(m.pchip.knots_lambda_par),
                   "quality": _quality(m.pchip.quality)},
         "hill": _result(m.hill, HILL_PARAMETERS, HILL_FORMULA),
+        "warnings": list(m.warnings),
     }
 
 
@@ -140,7 +153,7 @@ def material_from_dict(d: dict) -> MaterialCalibration:
         data, _read_bins(d["bins"], "intensity_mw_cm2", "lambda"), pchip,
         HillFit(**_read_result(d["hill"], HILL_PARAMETERS)), d["model"],
         CalibrationMetadata(**d["metadata"]), float(d["settings"]["intensity_tol_mw_cm2"]),
-        float(d["settings"]["monotone_sigma"]))
+        float(d["settings"]["monotone_sigma"]), _warnings(d))
 
 
 def projector_to_dict(p: ProjectorCalibration) -> dict:
@@ -158,6 +171,7 @@ def projector_to_dict(p: ProjectorCalibration) -> dict:
                   "knots_intensity_mw_cm2": _list(p.table.knots_intensity_mw_cm2),
                   "quality": _quality(p.table.quality)},
         "gamma": {**_result(p.gamma, GAMMA_PARAMETERS, GAMMA_FORMULA), "g_max": p.gamma.g_max},
+        "warnings": list(p.warnings),
     }
 
 
@@ -173,7 +187,15 @@ def projector_from_dict(d: dict) -> ProjectorCalibration:
                                 d["model"], int(d["bits"]), CalibrationMetadata(**d["metadata"]),
                                 float(d["settings"]["monotone_sigma"]),
                                 # files written before 'measured_in' existed were video tables
-                                d.get("measured_in", "video"))
+                                d.get("measured_in", "video"), _warnings(d))
+
+
+def _warnings(d: dict) -> tuple[str, ...]:
+    """A part's stored warnings (files written before they were stored have none)."""
+    raw = d.get("warnings", [])
+    if not isinstance(raw, list) or not all(isinstance(w, str) for w in raw):
+        raise FileFormatError(f"warnings={raw!r} must be a list of text")
+    return tuple(raw)
 
 
 def to_json_dict(calibration: Calibration) -> dict:
@@ -214,8 +236,24 @@ def from_json_dict(d: dict, source: str = "<json>") -> Calibration:
 
 
 def dumps(calibration: Calibration) -> bytes:
-    """UTF-8 JSON bytes of a calibration (indented, strict: no NaN)."""
-    return (json.dumps(to_json_dict(calibration), indent=2, allow_nan=False) + "\n").encode("utf-8")
+    """UTF-8 JSON bytes of a calibration (indented, strict: no NaN).
+
+    Lists of numbers are written on one line each: indentation puts every number on a
+    line of its own and runs json's pure-Python encoder, 30 s for a million points.
+    """
+    packed: list[str] = []
+
+    def pack(value):
+        if isinstance(value, dict):
+            return {k: pack(v) for k, v in value.items()}
+        if isinstance(value, list) and value and not any(isinstance(v, (dict, str)) for v in value):
+            packed.append(json.dumps(value, allow_nan=False))
+            return f"\u0000{len(packed) - 1}"
+        return value
+
+    text = json.dumps(pack(to_json_dict(calibration)), indent=2, allow_nan=False)
+    text = re.sub(r'"\\u0000(\d+)"', lambda m: packed[int(m.group(1))], text)
+    return (text + "\n").encode("utf-8")
 
 
 def loads(text: str | bytes, source: str = "<json>") -> Calibration:

@@ -36,6 +36,10 @@ _common = [
     click.option("--wavelength", "wavelength_nm", type=float, default=None, help="Wavelength, nm."),
     click.option("--date", type=str, default=None, help="Measurement date (ISO, e.g. 2026-12-13)."),
     click.option("--force", is_flag=True, help="Replace an existing part or plot."),
+    click.option("--allow-non-monotone", is_flag=True,
+                 help="Accept data that are not monotone within their noise: the curve is made "
+                      "monotone, and the warning is stored in the file and repeated by every "
+                      "design that uses it."),
 ]
 
 
@@ -63,7 +67,8 @@ Example:
 @click.option("--temperature", "temperature_c", type=float, default=None, help="Temperature, deg C.")
 @click.option("--exposure", "exposure_s", type=float, default=None, help="Exposure time, s.")
 @click.option("--sample", type=str, default=None, help="Sample name.")
-def material(csv, out, plot, wavelength_nm, date, force, model, temperature_c, exposure_s, sample):
+def material(csv, out, plot, wavelength_nm, date, force, allow_non_monotone, model, temperature_c,
+             exposure_s, sample):
     from maskgen.calibration import fit_material, plot_material, read_material_csv, update_calibration
 
     if not Path(csv).exists():
@@ -74,7 +79,8 @@ def material(csv, out, plot, wavelength_nm, date, force, model, temperature_c, e
     plan_outputs([("--out", out), ("--plot", plot_path)], force=True, inputs=[csv])
     plan_outputs([("--plot", plot_path)], force=force)
     fit = fit_material(read_material_csv(csv), model=model, wavelength_nm=wavelength_nm,
-                       temperature_c=temperature_c, exposure_s=exposure_s, date=date, sample=sample)
+                       temperature_c=temperature_c, exposure_s=exposure_s, date=date, sample=sample,
+                       allow_non_monotone=allow_non_monotone)
     update_calibration(out, material=fit, force=force)
     click.echo(fit.summary())
     click.echo(f"wrote {out} (material calibration)")
@@ -107,7 +113,8 @@ Example:
 @click.option("--measured-in", "measured_in", type=click.Choice(["video", "patterns"]), default="video",
               show_default=True, help="How the levels were shown while measuring: video input "
               "(gamma applied) or a DMD pattern mode (linear in on-time).")
-def projector(csv, out, plot, wavelength_nm, date, force, model, bits, measured_in):
+def projector(csv, out, plot, wavelength_nm, date, force, allow_non_monotone, model, bits,
+              measured_in):
     from maskgen.calibration import fit_projector, plot_projector, read_projector_csv, update_calibration
 
     if not Path(csv).exists():
@@ -118,7 +125,8 @@ def projector(csv, out, plot, wavelength_nm, date, force, model, bits, measured_
     plan_outputs([("--out", out), ("--plot", plot_path)], force=True, inputs=[csv])
     plan_outputs([("--plot", plot_path)], force=force)
     fit = fit_projector(read_projector_csv(csv), model=model, bits=None if bits is None else int(bits),
-                        wavelength_nm=wavelength_nm, date=date, measured_in=measured_in)
+                        wavelength_nm=wavelength_nm, date=date, measured_in=measured_in,
+                        allow_non_monotone=allow_non_monotone)
     update_calibration(out, projector=fit, force=force)
     click.echo(fit.summary())
     click.echo(f"wrote {out} (projector calibration)")

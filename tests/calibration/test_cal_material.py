@@ -56,9 +56,10 @@ def test_replicates_within_tolerance_share_a_bin():
     assert m.bins.x.size == 13 and np.all(m.bins.count == 3)
 
 
-def test_noise_from_hill_residuals_without_replicates():
+def test_noise_without_replicates_comes_from_no_fit():
+    # the scatter about neighbouring bins, not a monotone (Hill) fit's residuals
     m = fit_material(make_material(seed=3, replicates=1, intensities=np.arange(0.0, 121.0, 5.0)))
-    assert m.bins.noise_source == "parametric fit residuals"
+    assert m.bins.noise_source == "scatter about neighbouring bins"
     assert 0.5 * NOISE < m.bins.noise_std < 1.5 * NOISE
     np.testing.assert_allclose(m.bins.sem, m.bins.noise_std)
 
@@ -105,7 +106,8 @@ def test_non_monotone_beyond_noise_is_refused():
     with pytest.raises(CalibrationError, match=(
             r"^synthetic: lambda_par must decrease as intensity_mw_cm2 increases \(plateaus allowed\), "
             r"but rises from .* at intensity_mw_cm2=70 to .* at intensity_mw_cm2=80: a reversal of "
-            r"[\d.]+ combined standard errors \(at most 3 allowed as noise\)$")):
+            r"[\d.]+ combined standard errors \(at most 3 allowed as noise\); measure "
+            r"replicates, or pass --allow-non-monotone to use it anyway")):
         fit_material(MaterialData(d.intensity_mw_cm2, lam, source="synthetic"))
 
 
@@ -181,7 +183,7 @@ def test_one_agreeing_replicate_pair_does_not_set_the_noise():
     lam[0], lam[1] = 0.999, 1.002  # a wiggle within noise at the top plateau
     lam = np.append(lam, lam[12])  # an exact replicate at 60 mW/cm2: std 0
     m = fit_material(MaterialData(intensity, lam))
-    assert m.bins.noise_source == "parametric fit residuals"
+    assert m.bins.noise_source == "scatter about neighbouring bins"
     assert m.bins.noise_std > 0.5 * NOISE
 
 

@@ -57,3 +57,16 @@ def test_no_dpi_below_the_minimum_is_advised(run):
     res = run("disk", "sphere", "--radius", 8000, "--curvature-radius", 20000,
               "--calibration", "demo", "--out", "d.png", "--dpi", 100)
     assert "use --dpi 31 or lower" in res.stderr
+
+
+def test_non_monotone_calibrations_are_refused_or_carry_a_warning(run):
+    Path("m.csv").write_text("intensity_mw_cm2,lambda_par\n0,0.99\n20,0.6\n40,0.95\n60,0.5\n"
+                             "80,0.9\n100,0.5\n")
+    Path("p.csv").write_text("grey,intensity_mw_cm2\n0,0.1\n50,20\n100,10\n150,60\n255,130\n")
+    for kind, csv in (("material", "m.csv"), ("projector", "p.csv")):
+        res = run("calibrate", kind, csv, "--out", f"{kind}.json")
+        assert res.exit_code == 2 and "--allow-non-monotone" in error_line(res)
+        assert not Path(f"{kind}.json").exists()
+    res = run("calibrate", "material", "m.csv", "--out", "cal.json", "--allow-non-monotone")
+    assert res.exit_code == 0 and "warning: non-monotone calibration accepted" in res.stdout
+    assert "non-monotone" in Path("cal.json").read_text()

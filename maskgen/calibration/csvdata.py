@@ -159,8 +159,11 @@ def _table(text: str, source: str) -> tuple[list[str], list[tuple[int, list[str]
 
 def _read_table(text: str, source: str) -> tuple[list[str], list[tuple[int, list[str]]]]:
     lines = text.lstrip("\ufeff").splitlines()
-    content = [(n, line) for n, line in enumerate(lines, start=1)
-               if line.strip() and not line.lstrip().startswith("#")]
+    if "#" in text:
+        content = [(n, line) for n, line in enumerate(lines, start=1)
+                   if line.strip() and not line.lstrip().startswith("#")]
+    else:
+        content = [(n, line) for n, line in enumerate(lines, start=1) if line and not line.isspace()]
     if not content:
         raise CalibrationError(f"{source}: no header line (the file is empty or only comments)")
     header_line = content[0][1]
@@ -174,11 +177,13 @@ def _read_table(text: str, source: str) -> tuple[list[str], list[tuple[int, list
         raise CalibrationError(
             f"{source} line {content[0][0]}: column {duplicates[0]!r} appears twice")
     width = len(header)
-    blank = " " if delimiter == "\t" else " \t"
-    if all(len(r) == width for r in rows[1:]) and not any(
-            c in line for _, line in content[1:] for c in blank):
-        # nothing to strip or pad (the usual machine-written file): same rows, one pass
-        return header, [(n, r) for (n, _), r in zip(content[1:], rows[1:]) if any(r)]
+    body = "\n".join(line for _, line in content[1:])
+    if (all(len(r) == width for r in rows[1:]) and " " not in body
+            and (delimiter == "\t" or "\t" not in body)):
+        # nothing to strip or pad (the usual machine-written file): the same rows in one pass
+        if re.search(rf"^{re.escape(delimiter)}*$", body, re.MULTILINE):
+            return header, [(n, r) for (n, _), r in zip(content[1:], rows[1:]) if any(r)]
+        return header, [(n, r) for (n, _), r in zip(content[1:], rows[1:])]
     data = []
     for (number, _), fields in zip(content[1:], rows[1:]):
         fields = [f.strip() for f in fields]

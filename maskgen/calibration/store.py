@@ -246,7 +246,8 @@ def dumps(calibration: Calibration) -> bytes:
     def pack(value):
         if isinstance(value, dict):
             return {k: pack(v) for k, v in value.items()}
-        if isinstance(value, list) and value and not any(isinstance(v, (dict, str)) for v in value):
+        # the lists _list writes are homogeneous: numbers (or null), or lists of them
+        if isinstance(value, list) and value and not isinstance(value[0], (dict, str)):
             packed.append(json.dumps(value, allow_nan=False))
             return f"\u0000{len(packed) - 1}"
         return value

@@ -25,9 +25,11 @@ import numpy as np
 from maskgen.render._raster import Runs
 
 SIGNATURE = b"\x89PNG\r\n\x1a\n"
-#: zlib level: 1-3 (zlib's fast strategy) take the same time on masks, 2.6x less than
-#: 6, for a file 1.3x larger (bench/RESULTS.md, "png_speed")
-LEVEL = 3
+#: zlib's run-length strategy: matches at distance 1 only, which is what a Sub-filtered
+#: mask is made of; as fast as level 1 and smaller than level 6 (bench/RESULTS.md,
+#: "big_layouts")
+LEVEL = 1
+STRATEGY = zlib.Z_RLE
 #: Largest IDAT chunk, bytes
 IDAT_BYTES = 1 << 22
 _ADLER_BASE = 65521
@@ -47,15 +49,17 @@ def adler32_combine(adler1: int, adler2: int, length2: int) -> int:
     return sum1 | (sum2 << 16)
 
 
-def _deflate_piece(data: bytes, level: int) -> tuple[bytes, int, int]:
-    engine = zlib.compressobj(level, zlib.DEFLATED, -15)
+def _deflate_piece(data, level: int) -> tuple[bytes, int, int]:
+    engine = zlib.compressobj(level, zlib.DEFLATED, -15, 9, STRATEGY)
+    data = memoryview(data).cast("B")
     body = engine.compress(data) + engine.flush(zlib.Z_SYNC_FLUSH)
     return body, zlib.adler32(data), len(data)
 
 
-def zlib_stream(pieces: Iterable[bytes], *, level: int = LEVEL, workers: int | None = None,
+def zlib_stream(pieces: Iterable, *, level: int = LEVEL, workers: int | None = None,
                 on_piece: Callable[[], None] | None = None) -> Iterator[bytes]:
-    """One zlib stream (RFC 1950) of the concatenated ``pieces``, deflated in parallel.
+    """One zlib stream (RFC 1950) of the concatenated ``pieces`` (bytes-like: bytes or
+    C-contiguous arrays), deflated in parallel.
 
     Yields the stream in order: header, each piece's deflate blocks, the final empty
     block and the Adler-32.  At most ``2 * workers`` pieces are in flight, so memory is
@@ -91,7 +95,7 @@ def chunk(kind: bytes, data: bytes) -> bytes:
     return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(data, zlib.crc32(kind)))
 
 
-def encode(width_px: int, height_px: int, bit_depth: int, rows: Iterable[bytes], *,
+def encode(width_px: int, height_px: int, bit_depth: int, rows: Iterable, *,
            dpi: float, text: dict[str, str], level: int = LEVEL,
            on_piece: Callable[[], None] | None = None) -> bytes:
     """A greyscale PNG from filtered scanlines (each row's filter byte first).

@@ -148,7 +148,7 @@ def png_bytes(layout: Layout, options: RenderOptions, provenance: Mapping[str, A
 
     bit_depth = 1 if options.png_mode is PngMode.BILEVEL else 8
     return _pngwrite.encode(grid.width_px, grid.height_px, bit_depth,
-                            (band.tobytes() for band in bands), dpi=options.dpi,
+                            bands, dpi=options.dpi,
                             text={METADATA_KEY: dumps(meta)}, on_piece=tick)
 
 

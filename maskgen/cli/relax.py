@@ -101,7 +101,8 @@ Examples:
                    "as <name>.json (a flag: the scene follows it).")
 @click.option("--force", is_flag=True, help="Overwrite existing files.")
 @click.argument("scene", nargs=-1, type=click.UNPROCESSED)
-def relax(thickness, quality, mesh_size, tol, max_iter, model, seed, outs, report, force, scene):
+@click.pass_context
+def relax(ctx, thickness, quality, mesh_size, tol, max_iter, model, seed, outs, report, force, scene):
     from maskgen import __version__
     from maskgen.relax.measure import gauss_curvature
     from maskgen.relax.meshio_out import obj_bytes, ply_bytes
@@ -203,6 +204,23 @@ def relax(thickness, quality, mesh_size, tol, max_iter, model, seed, outs, repor
         }
         atomic_write(rep, json.dumps(body, indent=1, default=_jsonable).encode(), force=force)
         click.echo(f"wrote {rep} (report)")
+    _exit_for(ctx, res)
+
+
+def _exit_for(ctx, res) -> None:
+    """Exit code from the solver result: 0 converged (or no relaxation), 1 not converged,
+    130 interrupted; the files written above hold the last accepted shape either way."""
+    from maskgen.relax.solver import RelaxStatus
+
+    if res is None or res.status is RelaxStatus.CONVERGED:
+        return
+    if res.status is RelaxStatus.INTERRUPTED:
+        click.echo(f"maskgen: interrupted after {res.nit} iterations; the files listed above are "
+                   "complete and hold the last accepted shape, not a converged one", err=True)
+        ctx.exit(130)
+    click.echo(f"maskgen: not converged ({res.status.value}: {res.message}); the files listed "
+               "above hold the best shape found", err=True)
+    ctx.exit(1)
 
 
 def _jsonable(v):

@@ -30,6 +30,7 @@ from shapely.geometry import MultiPolygon, Polygon, box
 
 from maskgen.errors import FileFormatError
 from maskgen.layout import Layout
+from maskgen.render._mask import mask_layout
 from maskgen.render._annotate import annotate, glyph_rings
 from maskgen.render._frame import Page, dumps, file_metadata, loads, unmirror_axis
 from maskgen.measurable import check_measurable, unmeasurable
@@ -118,6 +119,7 @@ def dxf_bytes(layout: Layout, options: RenderOptions, provenance: Mapping[str, A
     """
     from maskgen import __version__
 
+    layout, _ = mask_layout(layout, options)
     page = Page.around(layout.sheet.bounds, options.margin_mm)
     axis = page.mirror_axis_x_mm if options.mirror else None
     version = str(provenance.get("maskgen_version") or __version__)

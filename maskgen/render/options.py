@@ -21,6 +21,8 @@ from maskgen.params import Param, canonical, table
 MAX_PIXELS = 400_000_000
 DPI_RANGE = (10.0, 100_000.0)
 MARGIN_RANGE_MM = (1.0, 1000.0)
+#: ``--min-feature``, um (maskgen.relief.MAX_MIN_FEATURE_UM)
+MIN_FEATURE_RANGE_UM = (0.0, 1000.0)
 
 
 class Tone(str, Enum):
@@ -123,6 +125,10 @@ class RenderOptions:
     scale_bar, label, marks : bool
         Draw the scale bar, the parameter label, the alignment marks and corner
         squares.  The director arrow cannot be switched off.
+    min_feature_um : float or None
+        A mask shop's minimum width and space, um, in (0, 1000]: point contacts are split
+        and acute corners filleted to it before the mask is drawn
+        (:func:`maskgen.relief.relieve`, for the chosen tone); ``None``: drawn as built.
 
     Raises
     ------
@@ -138,6 +144,7 @@ class RenderOptions:
     scale_bar: bool = True
     label: bool = True
     marks: bool = True
+    min_feature_um: float | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -147,6 +154,12 @@ class RenderOptions:
         set_(self, "margin_mm", _in_range("margin_mm", self.margin_mm, *MARGIN_RANGE_MM, " mm"))
         for name in ("mirror", "scale_bar", "label", "marks"):
             _flag(name, getattr(self, name))
+        if self.min_feature_um is not None:
+            value = _in_range("min_feature_um", self.min_feature_um, *MIN_FEATURE_RANGE_UM, " um")
+            if value == 0:
+                raise RenderError(f"min_feature_um={self.min_feature_um!r} must be in "
+                                  f"(0, {MIN_FEATURE_RANGE_UM[1]:g}] um")
+            set_(self, "min_feature_um", value)
 
     @property
     def pixel_mm(self) -> float:
@@ -157,7 +170,8 @@ class RenderOptions:
         """Plain values (enums as their text) for reports and file metadata."""
         return {"tone": self.tone.value, "mirror": self.mirror, "dpi": self.dpi,
                 "png_mode": self.png_mode.value, "margin_mm": self.margin_mm,
-                "scale_bar": self.scale_bar, "label": self.label, "marks": self.marks}
+                "scale_bar": self.scale_bar, "label": self.label, "marks": self.marks,
+                "min_feature_um": self.min_feature_um}
 
 
 @dataclass(frozen=True)
@@ -257,6 +271,10 @@ RENDER_PARAMS: dict[str, Param] = table((
     Param("label", bool, True, flag="--label/--no-label", help="Parameter label outside the sheet."),
     Param("scale_bar", bool, True, flag="--scale-bar/--no-scale-bar",
           help="Scale bar outside the sheet."),
+    Param("min_feature", float, None, unit="um", low=MIN_FEATURE_RANGE_UM[0], low_open=True,
+          high=MIN_FEATURE_RANGE_UM[1], keyword="min_feature_um",
+          help="Mask shop's minimum width/space, um: split point contacts and fillet acute "
+               "corners to it (each tip's Omega before/after goes in the report)."),
 ))
 
 

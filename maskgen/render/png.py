@@ -16,6 +16,7 @@ import numpy as np
 from PIL import Image
 
 from maskgen.layout import Layout
+from maskgen.render._mask import mask_layout
 from maskgen.render._annotate import annotate
 from maskgen.render._frame import METADATA_KEY, Page, dumps, file_metadata, loads
 from maskgen.render._polygons import polygon_rings
@@ -69,6 +70,7 @@ def _filtered_bands(layout: Layout, options: RenderOptions, version: str | None
     """
     if version is None:
         from maskgen import __version__ as version
+    layout, _ = mask_layout(layout, options)
     page, grid = raster_grid(layout, options)
     rings, weights = opaque_rings(layout, options, page, version)
     transform = page.transform(options.mirror)

@@ -7,6 +7,7 @@ from typing import Any, Mapping
 
 from maskgen.layout import Layout
 from maskgen.render._frame import jsonable
+from maskgen.render._mask import mask_layout
 from maskgen.render.options import RenderOptions
 
 
@@ -33,9 +34,12 @@ def report_dict(layout: Layout, *, outputs: list[str], options: RenderOptions,
         ``predictions``, ``tips`` (each with ``x_mm, y_mm, angle_rad, angle_deg,
         sign, kind``), ``areas`` (``sheet_mm2, lit_mm2, dark_mm2, lit_fraction``),
         ``interfaces`` (segment count), ``compatible``, ``notes``, ``outputs``,
-        ``options``, ``provenance``.  Non-finite numbers (``gamma`` for nu = 0) are the
+        ``options``, ``provenance``; with ``options.min_feature_um``, the relieved
+        layout's tips and areas and ``relief`` (each tip's Omega before and after,
+        the filleted corners; :class:`maskgen.relief.Relief`).  Non-finite numbers (``gamma`` for nu = 0) are the
         strings ``"inf"``/``"nan"``; numpy scalars are plain numbers.
     """
+    layout, relief = mask_layout(layout, options)
     sheet_area = float(layout.sheet.area)
     lit_area = float(layout.lit.area)
     report = {
@@ -59,6 +63,8 @@ def report_dict(layout: Layout, *, outputs: list[str], options: RenderOptions,
         "tone_statement": options.tone.statement,
         "provenance": dict(provenance),
     }
+    if relief is not None:
+        report["relief"] = relief.as_dict()
     return jsonable(report)
 
 

@@ -29,6 +29,7 @@ from svgwrite.extensions import Inkscape
 
 from maskgen.errors import FileFormatError
 from maskgen.layout import Layout
+from maskgen.render._mask import mask_layout
 from maskgen.render._annotate import annotate
 from maskgen.render._frame import (Page, PageTransform, dumps, file_metadata, loads,
                                    unmirror_axis)
@@ -95,6 +96,7 @@ def svg_bytes(layout: Layout, options: RenderOptions, provenance: Mapping[str, A
     """
     from maskgen import __version__
 
+    layout, _ = mask_layout(layout, options)
     page = Page.around(layout.sheet.bounds, options.margin_mm)
     transform = page.transform(options.mirror)
     version = str(provenance.get("maskgen_version") or __version__)

@@ -239,7 +239,8 @@ Output: RANSAC (--ransac) rejects outliers among all pairs; the reprojection err
 (px and um) and the predicted error of the registration at the field's four corners
 and centre (1 sigma / 2 sigma, projector px and um on the sample, from the fit's
 covariance) are printed and stored in the JSON with the camera and lens model.
-Exit 1 (nothing written) if the fit fails its checks; 2 for bad input.
+Exit 1 (nothing written) if the fit fails its checks; 2 for bad input. Method and
+workflow: docs/registration.md.
 
 \b
 Example:

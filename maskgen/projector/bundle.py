@@ -12,9 +12,11 @@ shot and one ``G`` every projected board, wherever on the field it was shown.  T
 registration the frames use is ``H = G^-1 H_cam`` (sample mm -> projector px).
 
 :func:`fit_joint` minimises the residuals in the units each observation is made in
-(camera px for photos, projector px for pairs), each kind weighted by its own noise
-``sigma_k`` re-estimated from its residuals, and returns the parameters' covariance
-``(J^T W J)^-1`` (Gauss-Newton, linearised at the solution).  Each homography is
+(camera px for photos, projector px for pairs).  Each point may carry a 2 x 2
+information matrix (its relative precision: for corners, the image structure tensor);
+each kind is scaled by its own noise ``sigma_k``, re-estimated from its residuals.  It
+returns the parameters' covariance ``(J^T W J)^-1`` (Gauss-Newton, linearised at the
+solution).  Each homography is
 parametrised by the 8 entries of its Hartley-normalised matrix (h33 fixed), so the
 parameters are of order one.  The lens's camera matrix is held fixed; its distortion
 terms (``terms``) are fitted.  :func:`position_covariance` carries the covariance to

@@ -207,7 +207,8 @@ class GeometryCalibration:
                     "size_px": list(self.camera_size_px) if self.camera_size_px else None,
                     "model": self.camera_model,
                     "lens": None if cam.lens is None else
-                    {**((self.camera_model or {}).get("lens") or {}), **cam.lens.describe()},
+                    {"model": ((self.camera_model or {}).get("lens") or {}).get("model", "given"),
+                     **cam.lens.describe()},
                     "photo": self.photo, "photos": list(self.photos)},
                 **self.extra}
 

@@ -258,6 +258,80 @@ def speed_rows(old_rev: str, new_rev: str, repeat: int):
     return rows
 
 
+#: Functions whose traced memory the 'memory' section records: (module, attribute, label).
+MEMORY_STAGES = (
+    ("maskgen.projector.frames", "warp", "warp (coverage, grey means)"),
+    ("maskgen.projector.frames", "_grey_means", "  grey means"),
+    ("maskgen.projector.frames", "finish", "finish (flat field, levels, checks)"),
+    ("maskgen.projector.dose", "LevelModel.fraction", "  LevelModel.fraction (response)"),
+    ("maskgen.projector.frames", "quantise", "  quantise"),
+    ("maskgen.projector.dose", "LevelModel.intensity", "  LevelModel.intensity (delivered)"),
+    ("maskgen.projector.frames", "area_check", "  area_check"),
+    ("maskgen.projector.frames", "roundtrip_check", "  roundtrip_check"),
+    ("maskgen.projector.frames", "_embedded", "embed in the full grid"),
+    ("maskgen.projector.dose", "step_doses", "dose check (all steps)"),
+    ("maskgen.projector.manifest", "pack_images", "PNG packing"),
+)
+
+
+def memory_rows():
+    """Traced memory per stage of ``maskgen frames`` on the 4K grey cap (this process)."""
+    import importlib
+
+    from maskgen.cli.main import cli
+
+    rows, patched, open_peaks = [], [], []  # open_peaks: the peak so far of each running stage
+
+    def lift():  # carry the traced peak since the last reset into every running stage
+        peak = tracemalloc.get_traced_memory()[1]
+        open_peaks[:] = [max(p, peak) for p in open_peaks]
+
+    def wrap(label, fn, generator=False):
+        def run(*a, **k):
+            lift()
+            before = tracemalloc.get_traced_memory()[0]
+            tracemalloc.reset_peak()
+            open_peaks.append(before)
+            try:
+                out = fn(*a, **k)
+                if generator:
+                    out = list(out)
+            finally:
+                lift()
+                peak = open_peaks.pop()
+            now = tracemalloc.get_traced_memory()[0]
+            rows.append((label, f"{before / 2**20:.0f}", f"{peak / 2**20:.0f}",
+                         f"{(peak - before) / 2**20:.0f}", f"{now / 2**20:.0f}"))
+            return iter(out) if generator else out
+        return run
+
+    for module, name, label in MEMORY_STAGES:
+        owner = importlib.import_module(module)
+        path = name.split(".")
+        holder = getattr(owner, path[0]) if len(path) == 2 else owner
+        original = getattr(holder, path[-1])
+        patched.append((holder, path[-1], original))
+        setattr(holder, path[-1], wrap(label, original, generator=name == "pack_images"))
+    with tempfile.TemporaryDirectory(prefix="frames-memory-") as tmp:
+        cap = Path(tmp) / "cap.png"
+        try:
+            cli.main(["disk", "sphere", "--radius", "10", "--curvature-radius", "12", "--calibration",
+                      "demo", "--out", str(cap), "--report"], prog_name="maskgen")
+        except SystemExit:
+            pass
+        tracemalloc.start()
+        try:
+            cli.main(["frames", str(cap), "--device", "generic-4k", "--exposure", "1200", "--out",
+                      str(Path(tmp) / "out")], prog_name="maskgen")
+        except SystemExit:
+            pass
+        finally:
+            tracemalloc.stop()
+            for holder, name, original in patched:
+                setattr(holder, name, original)
+    return rows
+
+
 def table(head, rows):
     cols = len(head)
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * cols]
@@ -267,15 +341,15 @@ def table(head, rows):
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sections", default="registration,render,supersample,flat,speed",
-                        help="comma-separated: registration, render, supersample, flat, speed")
+    parser.add_argument("--sections", default="registration,render,supersample,flat,speed,memory",
+                        help="comma-separated: registration, render, supersample, flat, speed, memory")
     parser.add_argument("--old-rev", default="e0c9e07", help="baseline revision for 'speed'")
     parser.add_argument("--new-rev", default="HEAD", help="revision measured against it")
     parser.add_argument("--repeat", type=int, default=2, help="runs per case and revision (best time)")
     parser.add_argument("--dry-run", action="store_true", help="print only; do not append to RESULTS.md")
     opts = parser.parse_args()
     sections = set(opts.sections.split(","))
-    command = "python bench/frames_tradeoff.py" + ("" if len(sections) == 5 else
+    command = "python bench/frames_tradeoff.py" + ("" if len(sections) == 6 else
                                                    f" --sections {opts.sections}")
     if "speed" in sections and (opts.old_rev, opts.new_rev, opts.repeat) != ("e0c9e07", "HEAD", 2):
         command += f" --old-rev {opts.old_rev} --new-rev {opts.new_rev} --repeat {opts.repeat}"
@@ -336,6 +410,16 @@ def main() -> None:
                          speed_rows(opts.old_rev, opts.new_rev, opts.repeat))
                  + f"\n\nLoad average (1 min) at the start and end of this section: {load0:.2f}, "
                    f"{os.getloadavg()[0]:.2f}.\n")
+    if "memory" in sections:
+        text += ("\nWhere the memory of a 4K grey frame goes (`maskgen frames cap.png --device "
+                 "generic-4k --exposure 1200`, the sphere cap above, in this process): Python-traced "
+                 "allocations (tracemalloc, MiB) when each stage starts, its peak, the peak's rise "
+                 "over the start, and what is left when it returns; nested stages are indented and "
+                 "listed as they return. The design's window is 1632 x 1632 mirrors (20.3 MiB per "
+                 "float64 array). The full-grid arrays of the embedding are zero-filled and only "
+                 "their window's pages are ever resident, but tracemalloc counts them whole "
+                 "(63.3 MiB per float64 4K array).\n\n"
+                 + table(("stage", "in MiB", "peak MiB", "rise MiB", "out MiB"), memory_rows()) + "\n")
     print(text)
     if not opts.dry_run:
         with open(Path(__file__).with_name("RESULTS.md"), "a") as fh:

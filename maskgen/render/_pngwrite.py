@@ -50,7 +50,7 @@ def adler32_combine(adler1: int, adler2: int, length2: int) -> int:
 
 
 def _deflate_piece(data, level: int) -> tuple[bytes, int, int]:
-    engine = zlib.compressobj(level, zlib.DEFLATED, -15, 9, STRATEGY)
+    engine = zlib.compressobj(level, zlib.DEFLATED, -15, 8, STRATEGY)
     data = memoryview(data).cast("B")
     body = engine.compress(data) + engine.flush(zlib.Z_SYNC_FLUSH)
     return body, zlib.adler32(data), len(data)

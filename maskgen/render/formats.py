@@ -53,6 +53,9 @@ class Format:
         A mask a shop or exposure tool takes (False for the design report).
     not_read : str
         Why the geometry is not read back (for :func:`read_layout`'s message).
+    progress : bool
+        ``write`` also takes ``progress=callable(stage, done, total)`` and calls it as
+        it goes (for formats that can take seconds: the PNG raster).
     """
 
     name: str
@@ -64,6 +67,7 @@ class Format:
     description: str = ""
     mask: bool = True
     not_read: str = ""
+    progress: bool = False
 
     @property
     def extension(self) -> str:

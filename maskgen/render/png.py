@@ -163,4 +163,4 @@ def read_png_metadata(source: str | bytes) -> dict:
 
 register_format(Format("png", (".png",), png_bytes, read_metadata=read_png_metadata,
                        description="PNG raster at true scale (DPI in the file), grey or 1-bit",
-                       not_read="PNG masks are raster images"))
+                       not_read="PNG masks are raster images", progress=True))

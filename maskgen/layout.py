@@ -132,12 +132,6 @@ class Layout:
         """Geometric tolerance for 'on the sheet edge' tests: 1e-9 of the sheet size."""
         return 1e-9 * self.size_mm
 
-    def to_director_frame(self, vectors: np.ndarray) -> np.ndarray:
-        """Rotate ``(N, 2)`` vectors (mm) so the director is along +x."""
-        c, s = math.cos(self.director_rad), math.sin(self.director_rad)
-        v = np.asarray(vectors, float).reshape(-1, 2)
-        return np.column_stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]])
-
     def interfaces(self) -> np.ndarray:
         """Lit/dark interface segments: lit boundary edges not on the sheet edge.
 

@@ -48,8 +48,8 @@ class Param:
         ``"mm"``, ``"deg"`` or ``""`` (dimensionless), shown in help and messages.
     low, high : float, optional
         Range of a number; ``low_open``/``high_open`` exclude the end.
-    choices : tuple of str
-        Allowed values of a ``str`` parameter.
+    choices : tuple
+        Allowed values (of a ``str`` or ``int`` parameter).
     help : str
         One line for ``--help`` and the docs.
     flag : str, optional
@@ -60,6 +60,10 @@ class Param:
         The builder's keyword, where it differs from ``name``.
     metavar : str, optional
         Placeholder in ``--help`` (``"'x,y x,y ...'"``).
+    builder_checks : bool
+        The builder validates this value itself, with the message users should see
+        (naming the same key); :meth:`check` then leaves it alone and the row's range
+        documents what the builder enforces (a test holds them to it).
     """
 
     name: str
@@ -70,12 +74,13 @@ class Param:
     high: float | None = None
     low_open: bool = False
     high_open: bool = False
-    choices: tuple[str, ...] = ()
+    choices: tuple = ()
     help: str = ""
     flag: str | None = None
     aliases: tuple[str, ...] = ()
     keyword: str | None = None
     metavar: str | None = None
+    builder_checks: bool = False
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -123,6 +128,8 @@ class Param:
             return isinstance(value, str) and (not self.choices or value in self.choices)
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
             return False
+        if self.choices:
+            return value in self.choices and (kind is not int or isinstance(value, numbers.Integral))
         if kind is int and not isinstance(value, numbers.Integral):
             return False
         if not math.isfinite(value):
@@ -135,12 +142,13 @@ class Param:
 
     def check(self, value: Any, *, label: str | None = None,
               error: type[MaskgenError] = PatternError) -> Any:
-        """``value`` converted to the kind (ints stay ints); ``None`` passes (not set).
+        """``value`` converted to the kind (ints stay ints); ``None`` passes (not set), and
+        so does anything when the builder checks the value itself.
 
         Raises ``error`` naming ``label`` (default: the name) and the allowed values.
         """
-        if value is None:
-            return None
+        if value is None or self.builder_checks:
+            return value
         if not self.accepts(value):
             raise named_error(error, "{}=" + _literal(f"{value!r} must be {self.allowed}"),
                               Name(label or self.name))
@@ -166,7 +174,7 @@ def _literal(text: str) -> str:
 
 
 def named_error(error: type[MaskgenError], text: str, *args: Any) -> MaskgenError:
-    """``error(text.format(*args))`` that remembers which arguments are :class:`Name`\ s.
+    """``error(text.format(*args))`` that remembers which arguments are names (:class:`Name`).
 
     The message names parameters as the API and templates spell them; the CLI, which
     knows its flags, renders it again with :func:`render_names`.

@@ -13,12 +13,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
 from maskgen.errors import MaskgenError
 from maskgen.layout import Layout
+from maskgen.patterns.registry import find_pattern
 from maskgen.relax import ShellEnergy, relax
 from maskgen.relax.measure import (angle_defects, boundary_vertices, cone_semi_angle, fit_sphere,
                                    revolution_axis, revolution_profile, total_curvature_near)
@@ -75,23 +76,21 @@ def _check_thickness(t: float, length: float) -> float:
 
 
 def layout_scene(layout: Layout, *, thickness: float, element_size: float) -> Scene:
-    """On/off layout: mesh conforming to every interface, refined at tips; pyramid or
-    saddle seed where one exists (cone, anti-cone, array), else the flat sheet."""
-    x0, y0, x1, y1 = layout.sheet.bounds
-    length = 0.5 * min(x1 - x0, y1 - y0)
-    if layout.name in ("cone", "anticone", "array"):
-        p = layout.params
-        length = 0.5 * min(p["width_mm"] / p.get("nx", 1), p["height_mm"] / p.get("ny", 1))
+    """On/off layout: mesh conforming to every interface, refined at tips; seeded with
+    the exact isometry its pattern registers (pyramid, saddle), else the flat sheet."""
+    pattern = find_pattern(layout.name)
+    if pattern is not None:
+        length = pattern.length(layout)
+    else:
+        x0, y0, x1, y1 = layout.sheet.bounds
+        length = 0.5 * min(x1 - x0, y1 - y0)
     t = _check_thickness(thickness, length)
     mesh = mesh_layout(layout, size=element_size)
     metric = onoff_metric(mesh, layout, t)
     start = None
-    if layout.name in ("cone", "anticone", "array"):
-        from maskgen.isometry import isometric_shape
-
-        seed, name = isometric_shape(layout, mesh.points), (
-            "pyramid" if layout.name != "anticone" else "saddle")
-        if layout.name != "array":
+    if pattern is not None and pattern.isometry is not None:
+        seed, name = pattern.isometry(layout, mesh.points), pattern.seed_name
+        if pattern.smooth_start:
             start = _smoothed(seed, mesh.points)
     else:
         seed, name = np.column_stack([mesh.points, np.zeros(len(mesh.points))]), "flat"
@@ -135,15 +134,27 @@ def disk_scene(design, *, thickness: float, element_size: float,
 
 @dataclass(frozen=True)
 class Preview:
-    """A scene's answer: final positions, which model gave them, and the solver result."""
+    """A scene's answer: final positions, which model gave them, and the solver result.
+
+    ``energies`` holds each registered energy term's energy (mu * mm^3,
+    :mod:`maskgen.relax.terms`); ``energy_density (N,)`` their sum per vertex, mu * mm
+    (energy per reference area).
+    """
 
     scene: Scene
     x: np.ndarray
     model: Model
     result: Any  # RelaxResult, or None for the isometry model
-    stretch_energy: float
-    bend_energy: float
-    energy_density: np.ndarray  # (N,) per-vertex, mu * mm (energy per reference area)
+    energies: Mapping[str, float]
+    energy_density: np.ndarray
+
+    @property
+    def stretch_energy(self) -> float:
+        return self.energies["stretch"]
+
+    @property
+    def bend_energy(self) -> float:
+        return self.energies["bend"]
 
 
 def run_preview(scene: Scene, *, model: Model = Model.SHELL, tol: float = 1e-8,
@@ -158,11 +169,11 @@ def run_preview(scene: Scene, *, model: Model = Model.SHELL, tol: float = 1e-8,
     parts = energy.parts(x)
     faces = scene.mesh.faces
     area = np.abs(scene.mesh.face_areas())
-    dens = (parts.stretch_density + parts.bend_density)
+    dens = parts.density
     n = scene.mesh.n_vertices
     per_vertex = (np.bincount(faces.ravel(), weights=np.repeat(dens * area, 3), minlength=n)
                   / np.maximum(np.bincount(faces.ravel(), weights=np.repeat(area, 3), minlength=n), 1e-300))
-    return Preview(scene, x, model, result, float(parts.stretch), float(parts.bend), per_vertex)
+    return Preview(scene, x, model, result, dict(parts.terms), per_vertex)
 
 
 def _dihedral_max_deg(x: np.ndarray, faces: np.ndarray, keep_vertex: np.ndarray) -> float:
@@ -208,7 +219,9 @@ def measure(preview: Preview) -> dict:
             far &= np.hypot(*(mesh.points - p).T) > max(radius, 3 * s.thickness_mm)
         far &= ~boundary_vertices(mesh.faces, mesh.n_vertices)
         out["max_fold_angle_deg_away_from_tips"] = _dihedral_max_deg(x, mesh.faces, far)
-        if lay.name in ("cone", "anticone"):
+        pattern = find_pattern(lay.name)
+        if pattern is not None and pattern.apex:
+            # the apex height above the plane of the sheet's corners, signed like the seed's
             x0, y0, x1, y1 = lay.sheet.bounds
             corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
             idx = [int(np.argmin(np.hypot(*(mesh.points - c).T))) for c in corners]
@@ -217,24 +230,22 @@ def measure(preview: Preview) -> dict:
             _, _, vt = np.linalg.svd(x[idx] - c)
             normal = vt[2]
             h = float((x[tip] - c) @ normal)
-            key = "pyramid_height_mm" if lay.name == "cone" else None
-            if key:
-                ref = np.asarray(s.seed[idx]).mean(0)
-                pred_sign = np.sign((s.seed[tip] - ref) @ normal) or 1.0
-                out["apex_height_mm"] = abs(h) * (1.0 if np.sign(h) == pred_sign else -1.0)
-                out["apex_height_predicted_mm"] = float(lay.predictions["pyramid_height_mm"])
-                out["apex_height_relative_error"] = out["apex_height_mm"] / out["apex_height_predicted_mm"] - 1
-                # the far field: mean height over the corners of the ring 0.4 l .. 0.6 l
-                # from the tip (the tip itself is blunted over a length ~ t)
-                r = np.hypot(*mesh.points.T)
-                ring = (r > 0.4 * s.length_mm) & (r < 0.6 * s.length_mm)
-                out["far_field_height_mm"] = float(abs(((x[ring] - c) @ normal).mean()))
+            ref = np.asarray(s.seed[idx]).mean(0)
+            pred_sign = np.sign((s.seed[tip] - ref) @ normal) or 1.0
+            out["apex_height_mm"] = abs(h) * (1.0 if np.sign(h) == pred_sign else -1.0)
+            out["apex_height_predicted_mm"] = float(lay.predictions["pyramid_height_mm"])
+            out["apex_height_relative_error"] = out["apex_height_mm"] / out["apex_height_predicted_mm"] - 1
+            # the far field: mean height over the corners of the ring 0.4 l .. 0.6 l
+            # from the tip (the tip itself is blunted over a length ~ t)
+            r = np.hypot(*mesh.points.T)
+            ring = (r > 0.4 * s.length_mm) & (r < 0.6 * s.length_mm)
+            out["far_field_height_mm"] = float(abs(((x[ring] - c) @ normal).mean()))
     else:
         d = s.design
         R = np.hypot(*mesh.points.T)
         out_r = d.radius
         kind = d.kind
-        if kind == "cone" or (kind == "profile" and False):
+        if kind == "cone":
             sel = np.hypot(*mesh.centroids().T)
             sel = (sel > 0.3 * out_r) & (sel < 0.8 * out_r)
             alpha, axis = cone_semi_angle(x, mesh.faces, sel)
@@ -264,3 +275,307 @@ def measure(preview: Preview) -> dict:
     defect, _ = angle_defects(x, mesh.faces)
     out["total_gauss_curvature_deg"] = float(np.degrees(np.nansum(defect)))
     return out
+
+
+# -- one call: a design in, its relaxed shape, measurements and report out -------------
+
+@dataclass(frozen=True)
+class RelaxSettings:
+    """How a scene is relaxed: mesh size, tolerance, thickness (mm), model."""
+
+    name: str
+    length_mm: float
+    element_size_mm: float
+    tolerance: float
+    max_iter: int
+    thickness_mm: float
+    quality: str
+    model: Model
+    seed: int
+
+
+def _disk_design(source):
+    """``(Design, warnings, name)`` if ``source`` is a disk design (checked or not), else None."""
+    if hasattr(source, "design") and hasattr(source, "values"):  # maskgen.disk.calibrated.DiskDesign
+        return source.design, list(source.warnings), f"disk-{source.values['target']}"
+    if hasattr(source, "lambda_at") and hasattr(source, "predicted_shape"):  # disk.inverse.Design
+        return source, list(source.warnings), f"disk-{source.kind}"
+    return None
+
+
+def relax_settings(source, *, quality: str = "normal", mesh_size: float | None = None,
+                   tol: float | None = None, max_iter: int = 300, thickness: float | None = None,
+                   model: str = "shell", seed: int = 0) -> RelaxSettings:
+    """Checked settings for relaxing ``source`` (a Layout or a disk design).
+
+    ``quality`` presets the element size (a fraction of the sheet's half-side or the disk
+    radius, :data:`PRESETS`) and the tolerance; ``mesh_size`` (mm) and ``tol`` override
+    them; ``thickness`` defaults to 0.02 of that length.
+    """
+    disk = _disk_design(source)
+    if disk is not None:
+        name, length = disk[2], disk[0].radius
+    elif isinstance(source, Layout):
+        name = source.name
+        x0, y0, x1, y1 = source.sheet.bounds
+        length = 0.5 * min(x1 - x0, y1 - y0)
+    else:
+        raise MaskgenError(f"relax takes a Layout or a disk design, not {type(source).__name__}")
+    try:
+        quality = Quality(quality)
+    except ValueError:
+        raise MaskgenError(f"quality={quality!r} must be one of "
+                           f"{', '.join(q.value for q in Quality)}") from None
+    try:
+        model = Model(model)
+    except ValueError:
+        raise MaskgenError(f"model={model!r} must be one of {', '.join(m.value for m in Model)}") from None
+    frac, preset_tol = PRESETS[quality]
+    size = mesh_size if mesh_size is not None else frac * 2 * length
+    if not (isinstance(size, (int, float)) and math.isfinite(size) and 0 < size <= 2 * length):
+        raise MaskgenError(f"mesh_size={size!r} mm must be in (0, {2 * length:g}] mm")
+    tol = preset_tol if tol is None else tol
+    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and 0 < tol < 1):
+        raise MaskgenError(f"tol={tol!r} must be in (0, 1)")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
+        raise MaskgenError(f"max_iter={max_iter!r} must be >= 1")
+    t = thickness if thickness is not None else 0.02 * length
+    return RelaxSettings(name, length, size, tol, max_iter, t, quality.value, model, seed)
+
+
+def build_scene(source, settings: RelaxSettings) -> Scene:
+    """The scene of ``source`` meshed and seeded as ``settings`` say."""
+    disk = _disk_design(source)
+    if disk is not None:
+        return disk_scene(disk[0], thickness=settings.thickness_mm, element_size=settings.element_size_mm)
+    return layout_scene(source, thickness=settings.thickness_mm, element_size=settings.element_size_mm)
+
+
+@dataclass(frozen=True, eq=False)
+class ShapePreview:
+    """A relaxed (or isometric) shape with its measurements against theory.
+
+    ``preview`` holds the positions and energies (:class:`Preview`), ``measured`` the
+    quantities :func:`measure` compares with the scene's predictions; :meth:`report` is
+    the JSON report of ``maskgen relax --report`` and :meth:`to_bytes` any shape format.
+    """
+
+    settings: RelaxSettings
+    scene: Scene
+    preview: Preview
+    measured: dict
+    warnings: tuple[str, ...] = ()
+    wall_time_s: float = 0.0
+
+    @property
+    def name(self) -> str:
+        return self.settings.name
+
+    @property
+    def x(self) -> np.ndarray:
+        """Final vertex positions ``(N, 3) float64``, mm."""
+        return self.preview.x
+
+    @property
+    def model_text(self) -> str:
+        """What answered, in words (the report's ``model``)."""
+        sc = self.scene
+        if self.preview.result is not None:
+            seed_text = ("flat sheet" if sc.seed_name == "flat" else sc.seed_name
+                         if "isometry" in sc.seed_name else f"{sc.seed_name} isometry")
+            return (f"shell relaxation (stretch + bend) started from the {seed_text}"
+                    + (", smoothed" if sc.start is not None else ""))
+        return (f"exact {sc.seed_name}" if "isometry" in sc.seed_name
+                else f"exact isometry ({sc.seed_name})") + ", no relaxation"
+
+    @property
+    def gauss(self) -> np.ndarray:
+        """Gauss curvature per vertex, 1/mm^2 (NaN on the boundary)."""
+        from maskgen.relax.measure import gauss_curvature
+
+        return gauss_curvature(self.preview.x, self.scene.mesh.faces)
+
+    def to_bytes(self, fmt: str, *, scene: list | tuple = ()) -> bytes:
+        """The shape in a registered shape format (``"obj"``, ``"ply"``, ``"png"``,
+        ``"html"``); ``scene`` is how the scene was asked for (the CLI's arguments),
+        recorded in the file."""
+        return get_shape_format(fmt).write(self, tuple(scene) or (self.name,))
+
+    def report(self, *, scene: list | tuple = (), outputs: list | tuple = ()) -> dict:
+        """The relax report: convergence, energies (``<term>_energy`` for every registered
+        term), mesh, measured shape vs theory."""
+        from maskgen import __version__
+
+        pv, sc, st = self.preview, self.scene, self.settings
+        res = pv.result
+        return {
+            "maskgen_version": __version__, "scene": list(scene), "model": self.model_text,
+            "converged": bool(res.success) if res is not None else True,
+            "status": res.status.value if res is not None else "isometry",
+            "message": res.message if res is not None else "exact isometry returned",
+            "iterations": res.nit if res is not None else 0,
+            "wall_time_s": self.wall_time_s, "solver_time_s": res.wall_time_s if res is not None else 0.0,
+            "vertices": sc.mesh.n_vertices, "faces": sc.mesh.n_faces,
+            "min_angle_deg": sc.mesh.min_angle_deg, "element_size_mm": st.element_size_mm,
+            "quality": st.quality, "tolerance": st.tolerance, "thickness_mm": st.thickness_mm,
+            "length_mm": sc.length_mm,
+            **{f"{name}_energy": value for name, value in pv.energies.items()},
+            "energy_units": "mu * mm^3 (mu: 3D shear modulus)",
+            "final_gradient_norm": res.grad_norm if res is not None else None,
+            "final_gradient_relative": res.grad_rel if res is not None else None,
+            "measured": self.measured, "predictions": sc.predictions,
+            "warnings": list(self.warnings), "outputs": [str(p) for p in outputs],
+        }
+
+    def report_bytes(self, *, scene: list | tuple = (), outputs: list | tuple = ()) -> bytes:
+        """:meth:`report` as JSON (indent 1)."""
+        import json
+
+        return json.dumps(self.report(scene=scene, outputs=outputs), indent=1,
+                          default=_jsonable).encode()
+
+
+def _jsonable(v):
+    if isinstance(v, (np.floating, np.integer)):
+        return v.item()
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    return str(v)
+
+
+def run_scene(scene: Scene, settings: RelaxSettings, *, warnings=(), callback=None,
+              started: float | None = None) -> ShapePreview:
+    """Relax (or, for the isometry model, return the seed of) a built scene and measure it."""
+    import time
+
+    t0 = time.perf_counter() if started is None else started
+    pv = run_preview(scene, model=settings.model, tol=settings.tolerance,
+                     max_iter=settings.max_iter, seed=settings.seed, callback=callback)
+    wall = time.perf_counter() - t0
+    return ShapePreview(settings, scene, pv, measure(pv), tuple(warnings), wall)
+
+
+def relax_scene(source, *, quality: str = "normal", mesh_size: float | None = None,
+                tol: float | None = None, max_iter: int = 300, thickness: float | None = None,
+                model: str = "shell", seed: int = 0, callback=None) -> ShapePreview:
+    """The shape a design takes, by shell relaxation: one call for ``maskgen relax``.
+
+    ``source`` is a :class:`~maskgen.layout.Layout` or a disk design
+    (:func:`maskgen.disk.calibrated.design_disk`); the settings are :func:`relax_settings`'.
+    ``callback(iteration, energy, gradient_norm)`` hears every Newton step.
+    """
+    import time
+
+    t0 = time.perf_counter()
+    settings = relax_settings(source, quality=quality, mesh_size=mesh_size, tol=tol,
+                              max_iter=max_iter, thickness=thickness, model=model, seed=seed)
+    disk = _disk_design(source)
+    warnings = disk[1] if disk is not None else []
+    return run_scene(build_scene(source, settings), settings, warnings=warnings, callback=callback,
+                     started=t0)
+
+
+# -- shape formats: what a relaxed shape is written as ---------------------------------
+
+@dataclass(frozen=True)
+class ShapeFormat:
+    """A registered shape format: ``write(shape, scene arguments) -> bytes``, optional ``read``."""
+
+    name: str
+    extensions: tuple[str, ...]
+    write: Callable[[ShapePreview, tuple], bytes]
+    read: Callable[[bytes], Any] | None = None
+    description: str = ""
+
+
+_SHAPE_FORMATS: dict[str, ShapeFormat] = {}
+
+
+def register_shape_format(fmt: ShapeFormat) -> ShapeFormat:
+    if fmt.name in _SHAPE_FORMATS:
+        raise ValueError(f"shape format {fmt.name!r} is registered already")
+    _SHAPE_FORMATS[fmt.name] = fmt
+    return fmt
+
+
+def shape_formats() -> tuple[ShapeFormat, ...]:
+    return tuple(_SHAPE_FORMATS.values())
+
+
+def get_shape_format(name: str) -> ShapeFormat:
+    try:
+        return _SHAPE_FORMATS[name]
+    except KeyError:
+        raise MaskgenError(f"shape format {name!r} must be one of {', '.join(_SHAPE_FORMATS)}") from None
+
+
+def shape_format_for(path) -> ShapeFormat:
+    """The shape format of ``path`` by extension; MaskgenError listing them otherwise."""
+    from pathlib import Path
+
+    suffix = Path(path).suffix.lower()
+    for f in _SHAPE_FORMATS.values():
+        if suffix in f.extensions:
+            return f
+    raise MaskgenError(f"--out {path}: the format comes from the extension, one of "
+                       f"{', '.join(e for f in _SHAPE_FORMATS.values() for e in f.extensions)}")
+
+
+def _header(shape: ShapePreview, scene: tuple) -> str:
+    from maskgen import __version__
+
+    return f"maskgen {__version__} relax {' '.join(scene)}\nmodel: {shape.model_text}"
+
+
+def _obj(shape: ShapePreview, scene: tuple) -> bytes:
+    from maskgen.relax.meshio_out import obj_bytes
+
+    return obj_bytes(shape.x, shape.scene.mesh, _header(shape, scene))
+
+
+def _ply(shape: ShapePreview, scene: tuple) -> bytes:
+    from maskgen.relax.meshio_out import ply_bytes
+
+    return ply_bytes(shape.x, shape.scene.mesh, shape.gauss, shape.preview.energy_density,
+                     _header(shape, scene))
+
+
+def _png(shape: ShapePreview, scene: tuple) -> bytes:
+    from maskgen.render.shape_preview import shape_png
+
+    return shape_png(shape.x, shape.scene.mesh.faces, shape.gauss,
+                     title=f"{shape.name}: {shape.model_text}")
+
+
+def _html(shape: ShapePreview, scene: tuple) -> bytes:
+    from maskgen.report.design import relax_html  # imported on use
+
+    st = shape.settings
+    return relax_html(shape.preview, shape.measured, name=shape.name, model=shape.model_text,
+                      command=f"maskgen relax {' '.join(scene)}", warnings=list(shape.warnings),
+                      parameters={"scene": list(scene), "thickness_mm": st.thickness_mm,
+                                  "quality": st.quality, "element_size_mm": st.element_size_mm,
+                                  "tolerance": st.tolerance, "max_iter": st.max_iter,
+                                  "model": st.model.value, "seed": st.seed})
+
+
+def _read_obj(data: bytes):
+    from maskgen.relax.meshio_out import read_obj
+
+    return read_obj(data)
+
+
+def _read_ply(data: bytes):
+    from maskgen.relax.meshio_out import read_ply
+
+    return read_ply(data)
+
+
+register_shape_format(ShapeFormat("obj", (".obj",), _obj, _read_obj,
+                                  "OBJ: deformed vertices, flat reference as vt"))
+register_shape_format(ShapeFormat("ply", (".ply",), _ply, _read_ply,
+                                  "binary PLY: positions, reference, Gauss curvature, energy density"))
+register_shape_format(ShapeFormat("png", (".png",), _png, None,
+                                  "preview: 3D view and plan coloured by Gauss curvature"))
+register_shape_format(ShapeFormat("html", (".html",), _html, None,
+                                  "the design report of the relaxed shape"))

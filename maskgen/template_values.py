@@ -6,7 +6,7 @@ reads one.)  The keys a template takes come from the registries: a pattern's par
 table (:mod:`maskgen.patterns.registry`), the disk parameters
 (:mod:`maskgen.disk.registry`), the rendering options
 (:data:`maskgen.render.options.RENDER_PARAMS`,
-:data:`maskgen.disk.design.DISK_OUTPUT_PARAMS`).  Values come back under their API
+:data:`maskgen.disk.calibrated.DISK_OUTPUT_PARAMS`).  Values come back under their API
 names (``lambda`` is read as ``lambda_par``); files they name are made relative to the
 template.  Sequences of exposures (``[[step]]`` tables) are ``maskgen frames``' and are
 refused here with a pointer there.
@@ -67,7 +67,7 @@ def parameters(pattern: str) -> dict[str, Param]:
 def output_parameters(pattern: str) -> dict[str, Param]:
     """The rendering options an ``[output]`` table of ``pattern`` may set."""
     if pattern == "disk":
-        from maskgen.disk.design import DISK_OUTPUT_PARAMS
+        from maskgen.disk.calibrated import DISK_OUTPUT_PARAMS
 
         return DISK_OUTPUT_PARAMS
     from maskgen.render.options import RENDER_PARAMS

@@ -106,9 +106,6 @@ class Calibration:
     def with_material(self, material: MaterialCalibration) -> "Calibration":
         return replace(self, material=material)
 
-    def with_projector(self, projector: ProjectorCalibration | None) -> "Calibration":
-        return replace(self, projector=projector)
-
     def _material(self) -> MaterialCalibration:
         if self.material is None:
             raise CalibrationError("this calibration has no material curve; add one with "

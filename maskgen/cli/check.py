@@ -2,16 +2,15 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import click
 
 from maskgen.check import ANGLE_TOL_DEG, MIN_LENGTH_MM, MISMATCH_TOL, check_geometry
-from maskgen.errors import FileFormatError, MaskgenError
+from maskgen.cli.options import speak_flags
+from maskgen.errors import FileFormatError
 from maskgen.fileio import atomic_write, plan_outputs
-from maskgen.material import Material
-from maskgen.render import read_layout
+from maskgen.mask_files import read_mask
 
 
 @click.command(help="""Check that every lit/dark interface in a mask file is compatible.
@@ -39,25 +38,15 @@ Example:
 @click.option("--force", is_flag=True, help="Overwrite the --json file.")
 @click.pass_context
 def check(ctx, file, lam_par, nu, angle_tol, mismatch_tol, min_length, json_out, force):
+    speak_flags(ctx, (), {"lambda_par": "--lambda", "nu": "--nu"})
     path = Path(file)
     if not path.exists():
         raise FileFormatError(f"{path}: no such file")
     if json_out:
         plan_outputs([("--json", json_out)], force=force, inputs=[path])
-    sheet, lit, meta = read_layout(path)
-    material_meta = (meta or {}).get("material", {}) if isinstance(meta, dict) else {}
-    if lam_par is None:
-        lam_par = material_meta.get("lambda_par")
-        if lam_par is None:
-            raise MaskgenError(f"{path} carries no maskgen metadata: give --lambda (> 0)")
-    if nu is None:
-        nu = material_meta.get("nu", 0.5)
-    director_deg = (meta or {}).get("director_deg", 0.0) if isinstance(meta, dict) else 0.0
-    if isinstance(director_deg, bool) or not isinstance(director_deg, (int, float)) or not (
-            math.isfinite(director_deg) and -360 <= director_deg <= 360):
-        raise FileFormatError(f"{path}: director_deg={director_deg!r} in the metadata must be "
-                              "a number of degrees in [-360, 360]")
-    result = check_geometry(lit, sheet, Material(lam_par, nu), director_rad=math.radians(director_deg),
+    mask = read_mask(path, lambda_par=lam_par, nu=nu)
+    lam_par, nu = mask.material.lam_par, mask.material.nu
+    result = check_geometry(mask.lit, mask.sheet, mask.material, director_rad=mask.director_rad,
                             angle_tol_deg=angle_tol, mismatch_tol=mismatch_tol,
                             min_length_mm=min_length, source=str(path))
     click.echo(f"{path}: lambda_par={lam_par:g} nu={nu:g} theta={result.theta_deg:.4f} deg")

@@ -9,7 +9,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from maskgen.cli.disk import DISK_KEYS
+from maskgen.disk.calibrated import DISK_KEYS
 from maskgen.cli.options import FiniteRange
 from maskgen.cli.rerun import PreviousFrames, previous_frames, remove_frames
 from maskgen.errors import FileFormatError, TemplateError
@@ -65,11 +65,11 @@ def load_design(source: str, overrides: dict):
     suffix = path.suffix.lower()
     name = path.stem
     if suffix == ".toml":
-        from maskgen.cli.build import load_template
-        from maskgen.cli.layouts import PATTERNS, build_layout
+        from maskgen.patterns.registry import build_layout
+        from maskgen.template_values import load_template, template_keys
 
         pattern, values, _ = load_template(path)
-        keys = DISK_KEYS if pattern == "disk" else PATTERNS[pattern]
+        keys = template_keys(pattern)
         bad = sorted(set(overrides) - set(keys))
         if bad:
             raise TemplateError(f"{source}: set {', '.join(bad)}: not a key of pattern {pattern!r}")
@@ -102,7 +102,8 @@ def load_design(source: str, overrides: dict):
 
 
 def _disk_from_template(values: dict, source: str, name: str):
-    from maskgen.cli.disk import load_calibration, make_design
+    from maskgen.calibration.sources import load_calibration
+    from maskgen.disk.calibrated import make_design
     from maskgen.projector.designs import from_radial_profile
 
     v = {**DISK_KEYS, **{k: x for k, x in values.items() if x is not None}}
@@ -125,8 +126,9 @@ def build_setup(spec, device_text, geometry, calibration_text, flat, flat_smooth
                 dither, supersample, led, design_calibration):
     """Device, homography, response, flat field and frame options for a run (+ provenance)."""
     from maskgen.calibration.response import LinearResponse
-    from maskgen.cli.disk import load_calibration
-    from maskgen.cli.projector import read_image, resolve_device
+    from maskgen.calibration.sources import load_calibration
+    from maskgen.cli.projector import read_image
+    from maskgen.projector.devices import resolve_device
     from maskgen.projector.flatfield import flat_from_native, flat_from_photo
     from maskgen.projector.geometry import Homography
     from maskgen.projector.registration import loads_geometry
@@ -198,7 +200,7 @@ def build_setup(spec, device_text, geometry, calibration_text, flat, flat_smooth
 
 
 def _single_spec(source: str, opts: dict):
-    from maskgen.cli.build import parse_set
+    from maskgen.template_values import parse_set
     from maskgen.projector.sequence import SequenceSpec, parse_step
 
     step = {"design": source}
@@ -222,7 +224,7 @@ def _single_spec(source: str, opts: dict):
 
 
 def _is_sequence(path: Path) -> bool:
-    from maskgen.cli.build import tomllib
+    from maskgen.template_values import tomllib
 
     if path.suffix.lower() != ".toml" or not path.exists():
         return False

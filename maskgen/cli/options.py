@@ -1,11 +1,22 @@
-"""Options shared by several commands, as reusable decorators (rasterio-style)."""
+"""Options shared by several commands, as reusable decorators (rasterio-style).
+
+Pattern, disk and output options are generated from the library's parameter tables
+(:class:`maskgen.params.Param` rows in the pattern and disk-target registries and the
+rendering options), so a parameter has one name, type, range and help text everywhere.
+A command records which parameters the command line set (:func:`speak_flags`); the
+error handler in :mod:`maskgen.cli.main` then names them by their flags.
+"""
 from __future__ import annotations
 
 import math
+from typing import Iterable, Mapping
 
 import click
 
-from maskgen.render.options import PngMode, Tone
+from maskgen.params import Param
+
+#: ``ctx.meta`` key under which a command lists ``{parameter name: flag}``.
+FLAGS_KEY = "maskgen.flags"
 
 
 class FiniteRange(click.FloatRange):
@@ -28,58 +39,140 @@ def _stack(*decorators):
     return apply
 
 
-material_options = _stack(
-    click.option("--lambda", "lam_par", type=float, default=None,
-                 help="Stretch along the director when lit, lambda_par (dimensionless, > 0; "
-                      "< 1 contracts). [default: 0.9]"),
-    click.option("--nu", type=float, default=None,
-                 help="Perpendicular stretch exponent: lambda_perp = lambda_par^-nu "
-                      "(0.5 LCE, ~2 photo-glass, 0 barromorph). [default: 0.5]"),
-)
+def display_flag(p: Param) -> str:
+    """The flag as a user types it: ``--clip`` for ``--clip/--no-clip``."""
+    return p.cli_flag.split("/")[0]
 
-sheet_options = _stack(
-    click.option("--size", type=float, default=None, help="Side of a square sheet, mm."),
-    click.option("--width", type=float, default=None, help="Sheet extent along x (the director), mm."),
-    click.option("--height", type=float, default=None, help="Sheet extent along y, mm."),
-)
 
-output_options = _stack(
-    click.option("--out", "outs", multiple=True, type=click.Path(dir_okay=True),
-                 help="Output file (repeatable); the format comes from the extension: "
-                      ".svg .png .dxf .gds, or .html for the design report. [default: output/<pattern>.svg]"),
-    click.option("--tone", type=click.Choice([t.value for t in Tone]), default=None,
-                 help="lit-clear: lit regions transmit, the rest of the sheet is opaque; "
-                      "lit-opaque: lit regions drawn opaque (for a negative process). "
-                      "[default: lit-clear]"),
-    click.option("--mirror/--no-mirror", default=None,
-                 help="Mirror left-right for right-reading chrome/emulsion-down exposure. "
-                      "[default: no-mirror]"),
-    click.option("--dpi", type=float, default=None,
-                 help="PNG resolution, dots per inch (25.4/dpi mm per pixel). [default: 2400]"),
-    click.option("--png-mode", type=click.Choice([m.value for m in PngMode]), default=None,
-                 help="grey: 8-bit, edges anti-aliased by area coverage; 1bit: exact "
-                      "bilevel for film plotters. [default: grey]"),
-    click.option("--margin", type=float, default=None,
-                 help="Border around the sheet for marks and labels, mm. [default: 5]"),
-    click.option("--marks/--no-marks", default=None,
-                 help="Alignment crosses and corner squares outside the sheet."),
-    click.option("--label/--no-label", default=None, help="Parameter label outside the sheet."),
-    click.option("--scale-bar/--no-scale-bar", default=None, help="Scale bar outside the sheet."),
-    click.option("--report", is_flag=False, flag_value="auto", default=None,
-                 metavar="[PATH]",
-                 help="Also write a JSON report (parameters, theta, Omega, tips, areas); "
-                      "bare --report puts it beside the first output as <name>.json."),
-    click.option("--force", is_flag=True, default=False, help="Overwrite existing files."),
-)
+def _default_text(p: Param) -> str:
+    if p.default is None:
+        return ""
+    if p.kind is bool:
+        on, _, off = p.cli_flag.partition("/")
+        return f" [default: {(on if p.default else off).lstrip('-')}]"
+    return f" [default: {p.default:g}]" if isinstance(p.default, float) else f" [default: {p.default}]"
 
-#: Output option names and their defaults when neither the CLI nor a template sets them.
-OUTPUT_DEFAULTS = {
-    "tone": "lit-clear",
-    "mirror": False,
-    "dpi": 2400.0,
-    "png_mode": "grey",
-    "margin": 5.0,
-    "marks": True,
-    "label": True,
-    "scale_bar": True,
-}
+
+def param_option(p: Param, *, help: str | None = None, show_default: bool = True):
+    """A click option for ``p``: its flag, type (choices, int, float, text), help and
+    ``None`` as default (not given: the library's default applies)."""
+    text = (help if help is not None else p.help) + (_default_text(p) if show_default else "")
+    if p.kind is bool:
+        return click.option(p.cli_flag, p.name, default=None, help=text)
+    if p.choices and p.kind is int:
+        return click.option(p.cli_flag, p.name, type=click.Choice([str(c) for c in p.choices]),
+                            default=None, help=text,
+                            callback=lambda ctx, param, value: None if value is None else int(value))
+    if p.choices:
+        kind = click.Choice(list(p.choices))
+    elif p.kind is int:
+        kind = int
+    elif p.kind is float:
+        kind = float
+    else:
+        kind = str
+    return click.option(p.cli_flag, p.name, type=kind, default=None, metavar=p.metavar, help=text)
+
+
+def params_options(params: Iterable[Param], **kwargs):
+    """Options for every row of ``params``, in order."""
+    return _stack(*(param_option(p, **kwargs) for p in params))
+
+
+def pattern_options(pattern):
+    """The options of a registered pattern (:class:`maskgen.patterns.registry.Pattern`)."""
+    return params_options(pattern.params)
+
+
+def merged_pattern_params() -> list[Param]:
+    """Every pattern parameter once, for ``maskgen build``: its help says which patterns
+    take it; choices are the union of theirs."""
+    from dataclasses import replace
+
+    from maskgen.patterns.registry import patterns
+
+    seen: dict[str, tuple[Param, list[str]]] = {}
+    for pattern in patterns():
+        for p in pattern.params:
+            first, users = seen.setdefault(p.name, (p, []))
+            users.append(pattern.name)
+            if p.choices and first.choices != p.choices:
+                union = tuple(dict.fromkeys((*first.choices, *p.choices)))
+                seen[p.name] = (replace(first, choices=union), users)
+    every = len(patterns())
+    out = []
+    for p, users in seen.values():
+        where = "" if len(users) == every else f" ({', '.join(users)})"
+        out.append(replace(p, help=p.help.rstrip(".") + where + ".", default=None))
+    return out
+
+
+def output_option_list() -> list:
+    from maskgen.render.formats import formats
+    from maskgen.render.options import RENDER_PARAMS
+
+    masks = " ".join(f.extension for f in formats(masks_only=True))
+    report = [f for f in formats() if not f.mask]
+    extra = f", or {' '.join(f.extension for f in report)} for the design report" if report else ""
+    return [
+        click.option("--out", "outs", multiple=True, type=click.Path(dir_okay=True),
+                     help=f"Output file (repeatable); the format comes from the extension: "
+                          f"{masks}{extra}. [default: output/<pattern>.svg]"),
+        *(param_option(p) for p in RENDER_PARAMS.values()),
+        click.option("--report", is_flag=False, flag_value="auto", default=None, metavar="[PATH]",
+                     help="Also write a JSON report (parameters, theta, Omega, tips, areas); "
+                          "bare --report puts it beside the first output as <name>.json."),
+        click.option("--force", is_flag=True, default=False, help="Overwrite existing files."),
+    ]
+
+
+def output_options(f):
+    """``--out``, the rendering options (:data:`maskgen.render.options.RENDER_PARAMS`),
+    ``--report`` and ``--force``."""
+    return _stack(*output_option_list())(f)
+
+
+def disk_params() -> list[Param]:
+    """The disk parameters the ``disk`` options take (``target`` and ``profile`` are
+    arguments)."""
+    from maskgen.disk.registry import DISK_PARAMS
+
+    return [p for p in DISK_PARAMS.values() if p.name not in ("target", "profile")]
+
+
+def disk_arguments(f):
+    """``TARGET [PROFILE]``: the registered disk targets, and a profile CSV."""
+    from maskgen.disk.registry import target_names
+
+    return _stack(click.argument("target", type=click.Choice(list(target_names()))),
+                  click.argument("profile", required=False, type=click.Path(dir_okay=False)))(f)
+
+
+def disk_options(f):
+    """The disk parameters as options (:data:`maskgen.disk.registry.DISK_PARAMS`)."""
+    return params_options(disk_params())(f)
+
+
+def disk_output_options(f):
+    """The grey map's raster options (:data:`maskgen.disk.calibrated.DISK_OUTPUT_PARAMS`)."""
+    from maskgen.disk.calibrated import DISK_OUTPUT_PARAMS
+
+    return params_options(DISK_OUTPUT_PARAMS.values())(f)
+
+
+def parser(name: str, *decorators) -> click.Command:
+    """A command that only parses (``maskgen relax`` reads its scene with one)."""
+    def noop(**kwargs):
+        return kwargs
+    return click.command(name, add_help_option=False)(_stack(*decorators)(noop))
+
+
+def speak_flags(ctx: click.Context, params: Iterable[Param], extra: Mapping[str, str] = ()) -> None:
+    """Tell the error handler that these parameters came from the command line: its
+    messages name them by their flags (``--lambda=-0.5`` rather than ``lambda_par=-0.5``)."""
+    flags = ctx.meta.setdefault(FLAGS_KEY, {})
+    for p in params:
+        flags[p.name] = display_flag(p)
+        if p.kind is bool:
+            flags[f"{p.name}=True"] = display_flag(p)
+    flags.update(dict(extra))

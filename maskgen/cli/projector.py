@@ -17,31 +17,7 @@ from maskgen.fileio import atomic_write, check_writable
 BOARD_KIND = "maskgen-projector-checkerboard"
 
 
-def devices_folder() -> Path:
-    """Where named profiles live: ``templates/devices`` of a source checkout when maskgen
-    runs from one, else the copies shipped inside the package (``maskgen/data/devices``,
-    kept identical to the templates by a test)."""
-    import maskgen
-
-    checkout = Path(maskgen.__file__).resolve().parents[1] / "templates" / "devices"
-    if checkout.is_dir():
-        return checkout
-    return Path(maskgen.__file__).resolve().parent / "data" / "devices"
-
-
-def resolve_device(text: str):
-    """A :class:`~maskgen.projector.devices.Device` from a profile name or a TOML path."""
-    from maskgen.projector.devices import DeviceError, read_device
-
-    path = Path(text)
-    if path.suffix == ".toml" or path.exists() or os.sep in text or "/" in text:
-        return read_device(path)
-    candidate = devices_folder() / f"{text}.toml"
-    if candidate.exists():
-        return read_device(candidate)
-    known = sorted(p.stem for p in devices_folder().glob("*.toml"))
-    raise DeviceError(f"device {text!r} is neither a profile in templates/devices "
-                      f"({', '.join(known) or 'none found'}) nor a .toml file")
+from maskgen.projector.devices import devices_folder, resolve_device  # noqa: E402, F401
 
 
 def read_image(path: str | Path, what: str) -> np.ndarray:

@@ -1,72 +1,56 @@
 """``maskgen relax SCENE...``: preview the shape a design takes, by shell relaxation.
 
 SCENE is exactly what made the mask -- a pattern command with its options
-(``cone --lambda 0.8 --size 20``), ``disk TARGET ...``, or a template TOML.
+(``cone --lambda 0.8 --size 20``), ``disk TARGET ...``, or a template TOML; the scene
+words and their options come from the registries, the relaxation is
+:func:`maskgen.scenes.relax_scene`'s.
 """
 from __future__ import annotations
 
-import json
-import math
 import time
 from pathlib import Path
 
 import click
-import numpy as np
 
-from maskgen.errors import MaskgenError, TemplateError
+from maskgen.cli.options import (disk_arguments, disk_options, disk_params, parser, pattern_options,
+                                 speak_flags)
+from maskgen.errors import MaskgenError
 from maskgen.fileio import atomic_write, plan_outputs
 
-FORMATS = (".obj", ".ply", ".png", ".html")
+#: The relax options' names in the library's messages, and their flags.
+RELAX_FLAGS = {"thickness": "--thickness", "mesh_size": "--mesh-size", "tol": "--tol",
+               "max_iter": "--max-iter", "quality": "--quality", "model": "--model"}
 
 
-def _scene_values(args: tuple[str, ...]):
-    """('onoff', Layout) or ('disk', (values, design)) from the scene arguments."""
-    from maskgen.cli import disk as disk_cli
-    from maskgen.cli import patterns as pattern_cli
-    from maskgen.cli.build import load_template
-    from maskgen.cli.layouts import PATTERNS, build_layout
+def _scene(ctx, args: tuple[str, ...]):
+    """A Layout or a disk design from the scene arguments."""
+    from maskgen.disk.calibrated import design_disk
+    from maskgen.patterns.registry import build_layout, find_pattern, pattern_names
+    from maskgen.template_values import load_template
+    from maskgen.templates import resolve_template
 
     if not args:
         raise click.UsageError("relax needs a scene: a pattern command with its options, "
                                "'disk TARGET ...', or a template .toml")
     head, rest = args[0], list(args[1:])
     if head.endswith(".toml"):
-        pattern, values, _ = load_template(Path(head))
+        pattern, values, _ = load_template(resolve_template(head))
         if rest:
             raise click.UsageError(f"unexpected arguments after the template: {' '.join(rest)}")
-        if pattern == "disk":
-            return "disk", {**disk_cli.DISK_KEYS, **values}
-        return "onoff", build_layout(pattern, values)
+        return design_disk(values) if pattern == "disk" else build_layout(pattern, values)
     if head == "disk":
-        ctx = disk_cli.disk.make_context("maskgen relax disk", rest)
-        p = ctx.params
-        values = {"target": p["target"], "radius": p["radius"], "hole": p["hole"],
-                  "lambda": p["lam_par"], "sin_alpha": p["sin_alpha"],
-                  "curvature_radius": p["curvature_radius"], "profile": p["profile"],
-                  "columns": p["columns"], "inner_lambda": p["inner_lambda"], "nu": p["nu"],
-                  "calibration": p["calibration"], "clip": p["clip"]}
-        return "disk", {**disk_cli.DISK_KEYS, **{k: v for k, v in values.items() if v is not None}}
-    commands = {c.name: c for c in pattern_cli.COMMANDS}
-    if head not in commands:
-        raise click.UsageError(f"scene {head!r} must be one of {', '.join(commands)}, disk, or a .toml")
-    ctx = commands[head].make_context(f"maskgen relax {head}", rest)
-    p = dict(ctx.params)
-    p["lambda"] = p.pop("lam_par")
-    return "onoff", build_layout(head, {k: v for k, v in p.items() if k in PATTERNS[head]})
-
-
-def _design(values: dict):
-    from maskgen import disk
-    from maskgen.cli.disk import build_target, load_calibration, make_design
-
-    if values.get("calibration"):
-        calibration, _, _ = load_calibration(values["calibration"])
-        d, warnings, _ = make_design(values, calibration)
-        return d, warnings
-    d = disk.design(build_target(values), values["radius"], nu=values["nu"],
-                    hole=values["hole"] or None, inner_lambda=values["inner_lambda"],
-                    clip=bool(values["clip"]))
-    return d, list(d.warnings)
+        p = parser("maskgen relax disk", disk_arguments, disk_options).make_context(
+            "maskgen relax disk", rest).params
+        speak_flags(ctx, disk_params())
+        return design_disk(p)
+    pattern = find_pattern(head)
+    if pattern is None:
+        raise click.UsageError(f"scene {head!r} must be one of {', '.join(pattern_names())}, disk, "
+                               "or a .toml")
+    p = parser(f"maskgen relax {head}", pattern_options(pattern)).make_context(
+        f"maskgen relax {head}", rest).params
+    speak_flags(ctx, pattern.params)
+    return build_layout(head, p)
 
 
 @click.command(context_settings={"ignore_unknown_options": True, "allow_interspersed_args": False},
@@ -95,7 +79,7 @@ Examples:
               help="shell: relax; isometry: return the exact isometry (the t -> 0 limit) directly.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the symmetry-breaking perturbation.")
 @click.option("--out", "outs", multiple=True, type=click.Path(dir_okay=False),
-              help="Output .obj, .ply or .png (repeatable). [default: output/<scene>-shape.ply and .png]")
+              help="Output .obj, .ply, .png or .html (repeatable). [default: output/<scene>-shape.ply and .png]")
 @click.option("--report", is_flag=True, default=False,
               help="JSON report (convergence, energies, measured shape vs theory) beside the first output, "
                    "as <name>.json (a flag: the scene follows it).")
@@ -103,106 +87,46 @@ Examples:
 @click.argument("scene", nargs=-1, type=click.UNPROCESSED)
 @click.pass_context
 def relax(ctx, thickness, quality, mesh_size, tol, max_iter, model, seed, outs, report, force, scene):
-    from maskgen import __version__
-    from maskgen.relax.measure import gauss_curvature
-    from maskgen.relax.meshio_out import obj_bytes, ply_bytes
-    from maskgen.render.shape_preview import shape_png
-    from maskgen.scenes import PRESETS, Model, Quality, disk_scene, layout_scene, measure, run_preview
+    from maskgen.scenes import build_scene, relax_settings, run_scene, shape_format_for
 
-    kind, obj = _scene_values(tuple(scene))
-    warnings: list[str] = []
-    if kind == "disk":
-        design, warnings = _design(obj)
-        name = f"disk-{obj['target']}"
-        length = design.radius
-    else:
-        name = obj.name
-        x0, y0, x1, y1 = obj.sheet.bounds
-        length = 0.5 * min(x1 - x0, y1 - y0)
-    frac, preset_tol = PRESETS[Quality(quality)]
-    size = mesh_size if mesh_size is not None else frac * 2 * length
-    if not (math.isfinite(size) and 0 < size <= 2 * length):
-        raise MaskgenError(f"mesh_size={size!r} mm must be in (0, {2 * length:g}] mm")
-    tol = preset_tol if tol is None else tol
-    if not (math.isfinite(tol) and 0 < tol < 1):
-        raise MaskgenError(f"tol={tol!r} must be in (0, 1)")
-    if max_iter < 1:
-        raise MaskgenError(f"max_iter={max_iter!r} must be >= 1")
+    speak_flags(ctx, (), RELAX_FLAGS)
+    source = _scene(ctx, tuple(scene))
+    settings = relax_settings(source, quality=quality, mesh_size=mesh_size, tol=tol,
+                              max_iter=max_iter, thickness=thickness, model=model, seed=seed)
+    name = settings.name
     outs = [Path(p) for p in outs] or [Path("output") / f"{name}-shape.ply", Path("output") / f"{name}-shape.png"]
-    for p in outs:
-        if p.suffix.lower() not in FORMATS:
-            raise click.UsageError(f"--out {p}: the format comes from the extension, one of {', '.join(FORMATS)}")
+    try:
+        fmts = [shape_format_for(p) for p in outs]
+    except MaskgenError as exc:
+        raise click.UsageError(str(exc)) from None
     rep = outs[0].with_suffix(".json") if report else None
     plan_outputs([*(("--out", p) for p in outs), ("--report", rep)], force=force)
-    t = thickness if thickness is not None else 0.02 * length
     t0 = time.perf_counter()
-    sc = (disk_scene(design, thickness=t, element_size=size) if kind == "disk"
-          else layout_scene(obj, thickness=t, element_size=size))
+    sc = build_scene(source, settings)
     click.echo(f"relax {name}: {sc.mesh.n_vertices} vertices, {sc.mesh.n_faces} faces (element "
-               f"{size:.3g} mm, min angle {sc.mesh.min_angle_deg:.1f} deg), t = {t:.4g} mm "
-               f"(t/L = {t / sc.length_mm:.3g}), start: {sc.start_name}", err=True)
+               f"{settings.element_size_mm:.3g} mm, min angle {sc.mesh.min_angle_deg:.1f} deg), "
+               f"t = {settings.thickness_mm:.4g} mm (t/L = {settings.thickness_mm / sc.length_mm:.3g}), "
+               f"start: {sc.start_name}", err=True)
 
     def progress(it, energy, gnorm):
         click.echo(f"  iteration {it}: energy {energy:.6g}, |grad| {gnorm:.3g}", err=True)
 
-    pv = run_preview(sc, model=Model(model), tol=tol, max_iter=max_iter, seed=seed, callback=progress)
-    wall = time.perf_counter() - t0
-    res = pv.result
+    warnings = list(getattr(source, "warnings", ()))
+    shape = run_scene(sc, settings, warnings=warnings, callback=progress, started=t0)
+    res = shape.preview.result
     if res is not None:
         click.echo(f"  {res.status.value}: {res.message}", err=True)
-        seed_text = ("flat sheet" if sc.seed_name == "flat" else sc.seed_name
-                     if "isometry" in sc.seed_name else f"{sc.seed_name} isometry")
-        answered = (f"shell relaxation (stretch + bend) started from the {seed_text}"
-                    + (", smoothed" if sc.start is not None else ""))
-    else:
-        answered = (f"exact {sc.seed_name}" if "isometry" in sc.seed_name
-                    else f"exact isometry ({sc.seed_name})") + ", no relaxation"
-    measured = measure(pv)
-    gauss = gauss_curvature(pv.x, sc.mesh.faces)
-    header = f"maskgen {__version__} relax {' '.join(scene)}\nmodel: {answered}"
-    for p in outs:
-        suffix = p.suffix.lower()
-        if suffix == ".obj":
-            blob = obj_bytes(pv.x, sc.mesh, header)
-        elif suffix == ".ply":
-            blob = ply_bytes(pv.x, sc.mesh, gauss, pv.energy_density, header)
-        elif suffix == ".html":
-            from maskgen.report.design import relax_html
-
-            blob = relax_html(pv, measured, name=name, model=answered,
-                              command=f"maskgen relax {' '.join(scene)}", warnings=warnings,
-                              parameters={"scene": list(scene), "thickness_mm": t, "quality": quality,
-                                          "element_size_mm": size, "tolerance": tol,
-                                          "max_iter": max_iter, "model": model, "seed": seed})
-        else:
-            blob = shape_png(pv.x, sc.mesh.faces, gauss, title=f"{name}: {answered}")
-        atomic_write(p, blob, force=force)
+    for p, fmt in zip(outs, fmts):
+        atomic_write(p, fmt.write(shape, tuple(scene)), force=force)
         click.echo(f"wrote {p}")
-    for key, value in measured.items():
+    for key, value in shape.measured.items():
         if key != "tips" and isinstance(value, float):
             click.echo(f"  {key} = {value:.6g}")
-    for tip in measured.get("tips", []):
+    for tip in shape.measured.get("tips", []):
         click.echo(f"  tip at ({tip['x_mm']:.3g}, {tip['y_mm']:.3g}) mm: total curvature "
                    f"{tip['measured_deg']:.3f} deg (predicted {tip['predicted_deg']:.3f})")
     if rep:
-        body = {
-            "maskgen_version": __version__, "scene": list(scene), "model": answered,
-            "converged": bool(res.success) if res is not None else True,
-            "status": res.status.value if res is not None else "isometry",
-            "message": res.message if res is not None else "exact isometry returned",
-            "iterations": res.nit if res is not None else 0,
-            "wall_time_s": wall, "solver_time_s": res.wall_time_s if res is not None else 0.0,
-            "vertices": sc.mesh.n_vertices, "faces": sc.mesh.n_faces,
-            "min_angle_deg": sc.mesh.min_angle_deg, "element_size_mm": size, "quality": quality,
-            "tolerance": tol, "thickness_mm": t, "length_mm": sc.length_mm,
-            "stretch_energy": pv.stretch_energy, "bend_energy": pv.bend_energy,
-            "energy_units": "mu * mm^3 (mu: 3D shear modulus)",
-            "final_gradient_norm": res.grad_norm if res is not None else None,
-            "final_gradient_relative": res.grad_rel if res is not None else None,
-            "measured": measured, "predictions": sc.predictions, "warnings": warnings,
-            "outputs": [str(p) for p in outs],
-        }
-        atomic_write(rep, json.dumps(body, indent=1, default=_jsonable).encode(), force=force)
+        atomic_write(rep, shape.report_bytes(scene=scene, outputs=outs), force=force)
         click.echo(f"wrote {rep} (report)")
     _exit_for(ctx, res)
 
@@ -221,11 +145,3 @@ def _exit_for(ctx, res) -> None:
     click.echo(f"maskgen: not converged ({res.status.value}: {res.message}); the files listed "
                "above hold the best shape found", err=True)
     ctx.exit(1)
-
-
-def _jsonable(v):
-    if isinstance(v, (np.floating, np.integer)):
-        return v.item()
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    return str(v)

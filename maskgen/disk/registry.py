@@ -15,7 +15,7 @@ from here.  Targets register where they are defined (:mod:`maskgen.disk.targets`
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
@@ -25,25 +25,26 @@ from maskgen.params import Name, Param, canonical, named_error, table
 
 
 def _length(name: str, help: str, default: float | None = None) -> Param:
-    return Param(name, float, default, unit="mm", low=0, low_open=True, help=help)
+    return Param(name, float, default, unit="mm", low=0, low_open=True, help=help,
+                 builder_checks=True)
 
 
 #: Every parameter of a disk design; ``target`` picks which of the target rows apply.
 DISK_PARAMS: dict[str, Param] = table((
     Param("target", str, None, help="The surface of revolution to make (a registered target)."),
     _length("radius", "Sheet (outer) radius, mm.", 10.0),
-    Param("hole", float, None, unit="mm", low=0,
+    Param("hole", float, None, unit="mm", low=0, builder_checks=True,
           help="Inner radius of an annulus, mm (the fixed inner rim)."),
-    Param("nu", float, 0.5, low=NU_RANGE[0], high=NU_RANGE[1], help="lambda_perp = lambda_par^-nu."),
+    Param("nu", float, 0.5, low=NU_RANGE[0], high=NU_RANGE[1], builder_checks=True, help="lambda_perp = lambda_par^-nu."),
     Param("lambda_par", float, None, low=0, low_open=True, high=1, flag="--lambda",
-          aliases=("lambda",), help="Uniform lambda_par (cone)."),
-    Param("sin_alpha", float, None, low=0, low_open=True, high=1,
+          aliases=("lambda",), builder_checks=True, help="Uniform lambda_par (cone)."),
+    Param("sin_alpha", float, None, low=0, low_open=True, high=1, builder_checks=True,
           help="Sine of the cone semi-angle, (0, 1]."),
     _length("curvature_radius", "Sphere radius / negative-K length A, mm."),
     Param("profile", str, None, metavar="CSV", help="Profile CSV: rho,psi or r,z in mm."),
-    Param("columns", str, None, choices=("rho,psi", "r,z"),
+    Param("columns", str, None, choices=("rho,psi", "r,z"), builder_checks=True,
           help="Meaning of a headerless profile CSV's two columns."),
-    Param("inner_lambda", float, None, low=0, low_open=True, high=1,
+    Param("inner_lambda", float, None, low=0, low_open=True, high=1, builder_checks=True,
           help="Annulus: lambda_par at the inner rim instead of a fixed rim (sets c of eq. 6)."),
     Param("calibration", str, None,
           help="Calibration JSON from 'maskgen calibrate', or 'demo'."),
@@ -70,6 +71,8 @@ class DiskTarget:
         Made on an annulus: needs ``hole``.
     summary : str
         One line for help and docs.
+    sample : mapping
+        Values of a small instance (the registry test designs every target with them).
     """
 
     name: str
@@ -78,6 +81,7 @@ class DiskTarget:
     needs: tuple[str, ...] = ()
     annulus: bool = False
     summary: str = ""
+    sample: Mapping[str, Any] = field(default_factory=dict)
 
     def build(self, values: Mapping[str, Any]):
         """The target from plain values (defaults filled in by :func:`resolve`)."""

@@ -20,6 +20,7 @@ Profile             monotone cubic through CSV data  closed disk or annulus
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -268,21 +269,28 @@ def _cone(v: dict) -> UniformCone:
 
 
 # the order here is the order commands and messages list the targets in
+_WAVY = str(Path(__file__).resolve().parents[1] / "data" / "templates" / "data" / "wavy_profile.csv")
 register_target(DiskTarget("cone", _cone, uses=("lambda_par", "sin_alpha"),
-                           summary="cone (--lambda or --sin-alpha)"))
+                           summary="cone (--lambda or --sin-alpha)",
+                           sample={"lambda_par": 0.8, "radius": 5.0}))
 register_target(DiskTarget("sphere", lambda v: SphereCap(curvature_radius=v["curvature_radius"]),
                            uses=("curvature_radius",), needs=("curvature_radius",),
-                           summary="sphere (--curvature-radius)"))
+                           summary="sphere (--curvature-radius)",
+                           sample={"curvature_radius": 7.0, "radius": 5.0}))
 register_target(DiskTarget("cylinder", lambda v: Cylinder(inner_radius=v["hole"]), annulus=True,
-                           summary="cylinder (annulus: --hole)"))
+                           summary="cylinder (annulus: --hole)",
+                           sample={"hole": 2.0, "radius": 3.0}))
 register_target(DiskTarget("truncated-cone",
                            lambda v: TruncatedCone(inner_radius=v["hole"], sin_alpha=v["sin_alpha"]),
                            uses=("sin_alpha",), needs=("sin_alpha",), annulus=True,
-                           summary="truncated-cone (annulus: --hole, --sin-alpha)"))
+                           summary="truncated-cone (annulus: --hole, --sin-alpha)",
+                           sample={"hole": 2.0, "sin_alpha": 0.9, "radius": 4.0}))
 register_target(DiskTarget("negative-k",
                            lambda v: NegativeK(inner_radius=v["hole"],
                                                curvature_radius=v["curvature_radius"]),
                            uses=("curvature_radius",), needs=("curvature_radius",), annulus=True,
-                           summary="negative-k (annulus: --hole, --curvature-radius)"))
+                           summary="negative-k (annulus: --hole, --curvature-radius)",
+                           sample={"hole": 2.0, "curvature_radius": 5.0, "radius": 3.0}))
 register_target(DiskTarget("profile", profile_target, uses=("profile", "columns"),
-                           summary="profile (a CSV, rho,psi or r,z in mm)"))
+                           summary="profile (a CSV, rho,psi or r,z in mm)",
+                           sample={"profile": _WAVY}))

@@ -143,14 +143,16 @@ def _prepare(v: dict, given: frozenset) -> dict:
 register(Pattern(
     "bistrip", bistrip,
     (*material_params(), *sheet_params(None, 40.0, 10.0),
-     Param("join", str, "zigzag", choices=("zigzag", "straight"), help="Join shape."),
-     Param("teeth", int, 4, low=1, high=10_000, help="Whole zig-zag teeth across the strip."),
-     Param("pitch", float, None, unit="mm", low=0, low_open=True,
+     Param("join", str, "zigzag", choices=("zigzag", "straight"), help="Join shape.",
+           builder_checks=True),
+     Param("teeth", int, 4, low=1, high=MAX_TEETH, help="Whole zig-zag teeth across the strip.",
+           builder_checks=True),
+     Param("pitch", float, None, unit="mm", low=0, low_open=True, builder_checks=True,
            help="Tooth pitch along y, mm (overrides --teeth)."),
-     Param("lit_side", str, "right", choices=("right", "left"),
+     Param("lit_side", str, "right", choices=("right", "left"), builder_checks=True,
            help="Which half is lit (x > 0 or x < 0).")),
     summary="Bi-strip: a strip (width along the director, height across) lit on one side of "
             "a join. The zig-zag join at +-theta is compatible; the straight join is not "
             "(built for comparison and labelled INCOMPATIBLE).",
     example="maskgen bistrip --lambda 0.8 --width 40 --height 10 --teeth 4 --out output/bistrip.svg",
-    prepare=_prepare))
+    prepare=_prepare, sample={"lambda_par": 0.8, "width": 12.0, "height": 4.0, "teeth": 1}))

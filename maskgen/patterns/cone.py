@@ -26,6 +26,7 @@ import numpy as np
 from shapely.geometry import MultiPolygon, Polygon, box
 from shapely.ops import unary_union
 
+from maskgen import resources
 from maskgen.errors import PatternError
 from maskgen.layout import Layout, as_multipolygon, find_tips
 from maskgen.material import Material
@@ -171,6 +172,8 @@ def array(*, lam_par: float = 0.9, nu: float = 0.5, size: float = 40.0,
     width, height = _sheet_dims(size, width, height)
     nx = positive_count("nx", nx, upper=200)
     ny = positive_count("ny", ny, upper=200)
+    resources.require(f"an array of {nx} x {ny} cells", nx * ny * resources.LAYOUT_BYTES_PER_CELL,
+                      "use fewer --nx/--ny cells")
     params = {"lambda_par": lam_par, "nu": nu, "width_mm": width, "height_mm": height,
               "nx": nx, "ny": ny}
     return _build("array", "cone", lam_par=lam_par, nu=nu, width=width, height=height,
@@ -232,13 +235,14 @@ register(Pattern(
             "are lit and close up into a cone tip (angular deficit Omega).",
     example="maskgen cone --lambda 0.9 --size 20 --out output/cone.svg --out output/cone.png",
     isometry=_isometry, seed_name="pyramid", smooth_start=True, scene_length=_cell_length,
-    apex=True))
+    apex=True, sample={"lambda_par": 0.8, "size": 10.0}))
 register(Pattern(
     "anticone", anticone, (*material_params(), *sheet_params(20.0)),
     summary="Anti-cone: the dual of the cone; the wedges containing the x axis are lit and "
             "open up into a saddle-like tip (angular surplus Omega).",
     example="maskgen anticone --lambda 0.8 --size 20 --out output/anticone.dxf",
-    isometry=_isometry, seed_name="saddle", smooth_start=True, scene_length=_cell_length))
+    isometry=_isometry, seed_name="saddle", smooth_start=True, scene_length=_cell_length,
+    sample={"lambda_par": 0.8, "size": 10.0}))
 register(Pattern(
     "array", array, (*material_params(), *sheet_params(40.0),
                      Param("nx", default=2, help="Cells along x.", **_COUNT),
@@ -246,4 +250,5 @@ register(Pattern(
     summary="Array: nx x ny cone cells tiling the sheet; the +-theta lines run on across "
             "cells, giving cone tips at cell centres and anti-cone tips where the lines kink.",
     example="maskgen array --lambda 0.8 --size 40 --nx 3 --ny 2 --out output/array.svg",
-    isometry=_isometry, seed_name="pyramid", scene_length=_cell_length))
+    isometry=_isometry, seed_name="pyramid", scene_length=_cell_length,
+    sample={"lambda_par": 0.8, "size": 20.0, "nx": 2, "ny": 1}))

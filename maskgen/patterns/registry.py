@@ -66,6 +66,9 @@ class Pattern:
     apex : bool
         The layout has one cone tip at the sheet centre whose height the relaxed shape
         is measured against (``pyramid_height_mm``).
+    sample : mapping
+        Values of a small instance, quick to build, render and relax: the all-patterns
+        test (``tests/test_registries.py``) runs every pattern with them.
     """
 
     name: str
@@ -79,6 +82,7 @@ class Pattern:
     smooth_start: bool = False
     scene_length: Callable[[Layout], float] | None = None
     apex: bool = False
+    sample: Mapping[str, Any] = field(default_factory=dict)
     _table: dict = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -164,11 +168,10 @@ def material_params(lambda_default: float = 0.9, nu_default: float = 0.5) -> tup
     """The two material rows every pattern shares: ``lambda_par`` and ``nu``."""
     return (
         Param("lambda_par", float, lambda_default, low=STRETCH_RANGE[0], high=STRETCH_RANGE[1],
-              flag="--lambda",
-              aliases=("lambda",), keyword="lam_par",
+              flag="--lambda", aliases=("lambda",), keyword="lam_par", builder_checks=True,
               help="Stretch along the director when lit, lambda_par (dimensionless, > 0; "
                    "< 1 contracts)."),
-        Param("nu", float, nu_default, low=NU_RANGE[0], high=NU_RANGE[1],
+        Param("nu", float, nu_default, low=NU_RANGE[0], high=NU_RANGE[1], builder_checks=True,
               help="Perpendicular stretch exponent: lambda_perp = lambda_par^-nu "
                    "(0.5 LCE, ~2 photo-glass, 0 barromorph)."),
     )

@@ -43,6 +43,10 @@ class SnapResult:
     stations: int
 
 
+#: Most zig-zag teeth along a snapped curve (the bi-strip's cap).
+MAX_TEETH = 10_000
+
+
 def _stations(curve: np.ndarray, tooth: float, corner_deg: float, closed: bool) -> np.ndarray:
     """Points on the curve, at most ``tooth`` apart, keeping corners sharper than corner_deg."""
     seg = np.diff(curve, axis=0)
@@ -183,6 +187,11 @@ def snap_polyline(points: Sequence[Sequence[float]], *, lam_par: float, nu: floa
         closed = bool(np.allclose(curve[0], curve[-1], rtol=0, atol=1e-12 * max(1, np.abs(curve).max())))
     if closed and not np.array_equal(curve[0], curve[-1]):
         curve = np.vstack([curve, curve[:1]])
+    length = float(np.sum(np.hypot(*np.diff(curve, axis=0).T)))
+    if length / tooth > MAX_TEETH:  # 100,000 teeth took 106 s of CPU
+        raise PatternError(f"tooth={tooth:g} mm gives about {length / tooth:.3g} teeth along the "
+                           f"{length:g} mm curve; at most {MAX_TEETH} (tooth >= "
+                           f"{length / MAX_TEETH:.3g} mm)")
     dirs = material.compatible_directions()
     stations = _stations(curve, tooth, corner_deg, closed)
     if len(stations) < 2:
@@ -351,11 +360,11 @@ register(Pattern(
      Param("input", str, None, metavar="FILE",
            help="Curve file: .svg (path/polyline/line), .dxf (polylines, lines), .csv (x,y mm)."),
      Param("path_index", int, 0, low=0, high=100_000, help="Which path of --input to use."),
-     Param("tooth", float, 1.0, unit="mm", low=0, low_open=True, high=10_000.0,
+     Param("tooth", float, 1.0, unit="mm", low=0, low_open=True, high=10_000.0, builder_checks=True,
            help="Longest zig-zag tooth along the curve, mm: smaller strays less."),
      Param("closed", bool, None, flag="--closed/--open",
            help="Treat the curve as a ring. [default: auto]"),
-     Param("lit_side", str, None, choices=("inside", "outside", "left", "right"),
+     Param("lit_side", str, None, choices=("inside", "outside", "left", "right"), builder_checks=True,
            help="Lit side: inside/outside a closed curve, left/right of an open one."),
      Param("sheet", object, None, metavar="'x0,y0,x1,y1'",
            help="Sheet rectangle 'x0,y0,x1,y1', mm."),
@@ -366,4 +375,6 @@ register(Pattern(
             "lights its inside; an open one must cross the sheet and lights its left side. "
             "The maximum deviation from the curve (mm) is reported.",
     example="maskgen snap --lambda 0.8 --input curve.svg --tooth 0.5 --out output/snap.svg",
-    prepare=_prepare))
+    prepare=_prepare,
+    sample={"lambda_par": 0.8, "points": [[0.0, 0.0], [4.0, 0.0], [2.0, 3.0], [0.0, 0.0]],
+            "tooth": 2.0}))

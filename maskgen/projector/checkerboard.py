@@ -55,11 +55,6 @@ class Checkerboard:
             raise GeometryError(f"square={self.square!r} must be > 0")
 
     @property
-    def pattern_size(self) -> tuple[int, int]:
-        """``(nx, ny)`` as OpenCV takes it (points per row, rows)."""
-        return self.nx, self.ny
-
-    @property
     def size(self) -> tuple[float, float]:
         return (self.nx + 1) * self.square, (self.ny + 1) * self.square
 

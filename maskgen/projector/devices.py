@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import sys
 from dataclasses import dataclass
 from functools import cached_property
@@ -277,3 +278,35 @@ def read_device(path: str | Path) -> Device:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise DeviceError(f"{path}: not valid TOML ({exc})") from None
     return parse_device(data, str(path), hashlib.sha256(raw).hexdigest())
+
+
+def devices_folder() -> Path:
+    """Where named profiles live: ``templates/devices`` of a source checkout when maskgen
+    runs from one, else the copies shipped inside the package (``maskgen/data/devices``,
+    kept identical to the templates by a test)."""
+    package = Path(__file__).resolve().parents[1]
+    checkout = package.parent / "templates" / "devices"
+    if checkout.is_dir():
+        return checkout
+    return package / "data" / "devices"
+
+
+def device_names() -> tuple[str, ...]:
+    """The named profiles :func:`resolve_device` knows, sorted."""
+    return tuple(sorted(p.stem for p in devices_folder().glob("*.toml")))
+
+
+def resolve_device(text: str) -> Device:
+    """A :class:`Device` from a profile name (:func:`device_names`) or a TOML path.
+
+    >>> resolve_device("lcr4500").width_px
+    912
+    """
+    path = Path(text)
+    if path.suffix == ".toml" or path.exists() or os.sep in text or "/" in text:
+        return read_device(path)
+    candidate = devices_folder() / f"{text}.toml"
+    if candidate.exists():
+        return read_device(candidate)
+    raise DeviceError(f"device {text!r} is neither a profile in templates/devices "
+                      f"({', '.join(device_names()) or 'none found'}) nor a .toml file")

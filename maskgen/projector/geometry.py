@@ -103,11 +103,6 @@ class Homography:
         # det of d(x,y)/d(X,Y) for a homography is det(M) / w**3
         return np.abs(np.linalg.det(m) / w**3)
 
-    def compose(self, other: "Homography | np.ndarray") -> np.ndarray:
-        """``(3, 3)`` matrix of ``self`` after ``other`` (``self.matrix @ other``)."""
-        o = other.matrix if isinstance(other, Homography) else np.asarray(other, float)
-        return self.matrix @ o
-
     def as_list(self) -> list[list[float]]:
         return [[float(v) for v in row] for row in self.matrix]
 

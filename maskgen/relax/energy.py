@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
+from typing import Mapping
 
 import numpy as np
 import scipy.sparse as sp
@@ -40,6 +41,7 @@ import scipy.sparse as sp
 from maskgen.errors import GeometryError
 from maskgen.relax import _bending, _hinge
 from maskgen.relax._bending import BendingModel
+from maskgen.relax.terms import TermSpec, register_term, term_specs
 from maskgen.relax.types import Mesh, MetricField
 
 #: Shear modulus units: incompressible plane stress, nu = 1/2.
@@ -64,21 +66,45 @@ class HessianProjection(enum.Enum):
 
 @dataclass(frozen=True, eq=False)
 class EnergyParts:
-    """Energies of one deformed state.
+    """Energies of one deformed state, per registered term (:mod:`maskgen.relax.terms`).
 
     Attributes
     ----------
-    stretch, bend, total : float
-        Energies, mu * mm^3.
-    stretch_density, bend_density : (F,) float64
-        Per-face energy per unit target area, mu * mm.
+    total : float
+        Energy, mu * mm^3.
+    terms : mapping
+        ``{term name: energy}``, mu * mm^3, in registration order (``stretch``, ``bend``).
+    densities : mapping
+        ``{term name: (F,) float64}``: per-face energy per unit target area, mu * mm.
     """
 
-    stretch: float
-    bend: float
     total: float
-    stretch_density: np.ndarray
-    bend_density: np.ndarray
+    terms: Mapping[str, float]
+    densities: Mapping[str, np.ndarray]
+
+    @property
+    def stretch(self) -> float:
+        return self.terms["stretch"]
+
+    @property
+    def bend(self) -> float:
+        return self.terms["bend"]
+
+    @property
+    def stretch_density(self) -> np.ndarray:
+        return self.densities["stretch"]
+
+    @property
+    def bend_density(self) -> np.ndarray:
+        return self.densities["bend"]
+
+    @property
+    def density(self) -> np.ndarray:
+        """Per-face energy per target area of all terms together, mu * mm."""
+        out = None
+        for d in self.densities.values():
+            out = d if out is None else out + d
+        return out
 
 
 def _sym_inv(m: np.ndarray) -> np.ndarray:
@@ -172,51 +198,59 @@ class ShellEnergy:
                                 "or degenerate; faces must be counter-clockwise with area > 0")
         self.mesh, self.metric = mesh, metric
         self.alpha, self.beta = float(alpha), float(beta)
+        self.bending = BendingModel(bending)
         self.topology = _hinge.build_topology(mesh.faces, mesh.n_vertices)
         p = mesh.points[mesh.faces]
         edges = np.stack([p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]], axis=-1)      # (F, 2, 2)
-        abar_e = np.einsum("fka,fkl,flb->fab", edges, metric.abar, edges)
-        self._g = _sym_inv(abar_e)                                              # abar_e^-1
-        det = abar_e[:, 0, 0] * abar_e[:, 1, 1] - abar_e[:, 0, 1] ** 2
+        self.abar_e = np.einsum("fka,fkl,flb->fab", edges, metric.abar, edges)  # edge basis
+        det = self.abar_e[:, 0, 0] * self.abar_e[:, 1, 1] - self.abar_e[:, 0, 1] ** 2
         self.target_areas = 0.5 * np.sqrt(det)                                  # (F,) mm^2
-        t = metric.thickness
-        self._stretch_k = self.target_areas * t / 8.0
-        self.bending = BendingModel(bending)
-        self._bend_k = _bending.quadratic_form(mesh.points, mesh.faces, metric.abar,
-                                               self.topology, self.target_areas, t,
-                                               self.alpha, self.beta, self.bending)
         self._build_pattern()
+        self.terms = tuple(spec.factory(self) for spec in term_specs())
 
     # ------------------------------------------------------------------ set-up
+    def _block_keys(self, vertices: np.ndarray) -> np.ndarray:
+        n = 3 * self.mesh.n_vertices
+        dof = 3 * vertices[:, :, None] + np.arange(3)
+        dof = dof.reshape(len(vertices), 3 * vertices.shape[1])
+        return (dof[:, :, None] * n + dof[:, None, :]).ravel()
+
     def _build_pattern(self) -> None:
-        """CSR pattern of the Hessian and maps from element-block entries to its data.
+        """CSR pattern of the Hessian.
 
         The six-vertex face stencils cover every coupling (a hinge's four vertices lie
         in the stencil of either of its faces), so their pattern is the union.
         """
         n = 3 * self.mesh.n_vertices
-        topo = self.topology
-
-        def block_keys(vertices: np.ndarray) -> np.ndarray:
-            dof = 3 * vertices[:, :, None] + np.arange(3)
-            dof = dof.reshape(len(vertices), 3 * vertices.shape[1])
-            return (dof[:, :, None] * n + dof[:, None, :]).ravel()
-
-        face_keys = block_keys(topo.stencil)
-        keys = np.sort(face_keys)            # np.unique's hashing is slower here
+        keys = np.sort(self._block_keys(self.topology.stencil))  # np.unique's hashing is slower
         keys = keys[np.r_[True, keys[1:] != keys[:-1]]]
+        self._keys = keys
         self._indices = (keys % n).astype(np.int32)
         self._indptr = np.zeros(n + 1, np.int64)
         np.cumsum(np.bincount(keys // n, minlength=n), out=self._indptr[1:])
         self._nnz = len(keys)
-        self._map_face = np.searchsorted(keys, face_keys)
-        self._map_stretch = np.searchsorted(keys, block_keys(self.mesh.faces))
-        self._map_hinge = np.searchsorted(keys, block_keys(topo.hinges))
+
+    def block_map(self, vertices: np.ndarray) -> np.ndarray:
+        """Where the entries of element blocks land in the Hessian's CSR data.
+
+        ``vertices (E, k) int`` lists each element's vertices; the result maps the
+        ``(E, 3k, 3k)`` blocks, raveled, into ``nnz`` (for ``np.bincount``).  Every
+        element must lie within one face's six-vertex stencil.
+        """
+        return np.searchsorted(self._keys, self._block_keys(vertices))
+
+    @property
+    def nnz(self) -> int:
+        return self._nnz
 
     # --------------------------------------------------------------- properties
     @property
     def n_vertices(self) -> int:
         return self.mesh.n_vertices
+
+    @property
+    def term_names(self) -> tuple[str, ...]:
+        return tuple(t.name for t in self.terms)
 
     @property
     def force_scale(self) -> float:
@@ -246,70 +280,39 @@ class ShellEnergy:
         return bool(np.any(np.sqrt(_hinge._dot(n, n)) <= 1e-12 * ref * ref))
 
     def _evaluate(self, x: np.ndarray, order: int, projection=HessianProjection.NONE):
-        """Energies per face and, by ``order``, the gradient (N, 3) and CSR Hessian."""
+        """Per-term energies per face and, by ``order``, the gradient (N, 3) and CSR Hessian.
+
+        The terms are summed in registration order (for the gradient and the Hessian's
+        data: each term's contributions in the order it lists them).
+        """
         x = self._check(x)
         if not np.all(np.isfinite(x)):
             return np.nan, None, None
         if self._degenerate(x):
             return np.inf, None, None
-        topo = self.topology
-        faces = self.mesh.faces
-        nv = self.mesh.n_vertices
-        e_s, g_s, h_s = _stretch_terms(x[faces], self._g, self._stretch_k,
-                                       self.alpha, self.beta, order)
-        xh = x[topo.hinges]
-        if order == 0:
-            theta, g_theta, h_theta = _hinge.dihedral_angle(xh), None, None
-        else:
-            theta, g_theta, h_theta = _hinge.dihedral_derivatives(xh, hessian=order >= 2)
-        inner = topo.face_hinge >= 0
-        psi = np.zeros(inner.shape)
-        psi[inner] = theta[topo.face_hinge[inner]]
-        kpsi = np.einsum("fij,fj->fi", self._bend_k, psi)                  # dW_bend/dtheta_i
-        e_b = 0.5 * np.einsum("fi,fi->f", psi, kpsi)
-        if order == 0:
-            return (e_s, e_b), None, None
-        # dW/dtheta per hinge: both faces of a hinge see its angle.
-        tau = np.bincount(topo.face_hinge[inner], kpsi[inner], topo.n_hinges)
-        grad = np.zeros((nv, 3))
-        for c in range(3):
-            grad[:, c] = np.bincount(faces.ravel(), g_s[:, :, c].ravel(), nv)
-            if topo.n_hinges:
-                grad[:, c] += np.bincount(topo.hinges.ravel(),
-                                          (tau[:, None] * g_theta[:, :, c]).ravel(), nv)
-        if order == 1:
-            return (e_s, e_b), grad, None
-        return (e_s, e_b), grad, self._assemble(h_s, g_theta, h_theta, tau, projection)
-
-    def _assemble(self, h_s, g_theta, h_theta, tau, projection) -> sp.csr_matrix:
-        """Sum the element blocks into the fixed CSR pattern (one bincount per part).
-
-        Elements: stretching per face (9 x 9); bending per face ``J^T K J`` on the
-        six-vertex stencil (18 x 18, positive semi-definite as it stands); and the
-        angle-curvature term ``tau_e d2 theta_e`` per hinge (12 x 12).
-        """
-        topo = self.topology
-        nf = self.mesh.n_faces
-        h_s = h_s.reshape(nf, 9, 9)
-        h_hinge = (tau[:, None, None, None, None] * h_theta).reshape(-1, 12, 12)
-        if projection is HessianProjection.CLAMP:
-            h_s = _clamp(h_s)
-            h_hinge = _clamp(h_hinge)
-        data = np.bincount(self._map_stretch, h_s.ravel(), self._nnz)
-        if topo.n_hinges:
-            data += np.bincount(self._map_hinge, h_hinge.ravel(), self._nnz)
-            jac = np.zeros((nf, 3, 6, 3))                                    # d theta_i / d x_s
-            inner = topo.face_hinge >= 0
-            hinge = np.maximum(topo.face_hinge, 0)
-            rows = np.arange(nf)[:, None]
-            for i in range(3):
-                g_i = g_theta[hinge[:, i]] * inner[:, i, None, None]
-                jac[rows, i, topo.slot[:, i]] = g_i
-            jac = jac.reshape(nf, 3, 18)
-            gauss_newton = np.matmul(jac.transpose(0, 2, 1), np.matmul(self._bend_k, jac))
-            data += np.bincount(self._map_face, gauss_newton.ravel(), self._nnz)
+        energies, grad, data = [], None, None
+        for term in self.terms:
+            e, g, h = term.evaluate(x, order, projection)
+            energies.append(e)
+            if order >= 1:
+                grad = g if grad is None else grad + g
+            if order >= 2:
+                for where, values in h:
+                    part = np.bincount(where, values, self._nnz)
+                    data = part if data is None else data + part
+        if order < 2:
+            return energies, grad, None
+        if data is None:
+            data = np.zeros(self._nnz)
         n = 3 * self.mesh.n_vertices
-        return sp.csr_matrix((data, self._indices, self._indptr), shape=(n, n))
+        return energies, grad, sp.csr_matrix((data, self._indices, self._indptr), shape=(n, n))
+
+    @staticmethod
+    def _total(energies) -> float:
+        total = None
+        for e in energies:
+            total = e.sum() if total is None else total + e.sum()
+        return float(total)
 
     # ------------------------------------------------------------------ public
     def energy(self, x: np.ndarray) -> float:
@@ -321,7 +324,7 @@ class ShellEnergy:
         parts, _, _ = self._evaluate(x, 0)
         if np.isscalar(parts):
             return float(parts)
-        return float(parts[0].sum() + parts[1].sum())
+        return self._total(parts)
 
     def gradient(self, x: np.ndarray) -> np.ndarray:
         """Gradient ``(N, 3) float64``, mu * mm^2 (NaN-filled where undefined)."""
@@ -348,16 +351,106 @@ class ShellEnergy:
         parts, grad, hess = self._evaluate(x, 2, HessianProjection(projection))
         if grad is None:
             return float(parts if np.isscalar(parts) else np.nan), None, None
-        return float(parts[0].sum() + parts[1].sum()), grad, hess
+        return self._total(parts), grad, hess
 
     def parts(self, x: np.ndarray) -> EnergyParts:
-        """Stretch and bend energies, total and per-face densities (:class:`EnergyParts`)."""
+        """Energy of each term, the total, and per-face densities (:class:`EnergyParts`)."""
         parts, _, _ = self._evaluate(x, 0)
+        names = self.term_names
         if np.isscalar(parts):
-            nan = np.full(self.mesh.n_faces, parts)
-            return EnergyParts(float(parts), float(parts), float(parts), nan, nan.copy())
-        e_s, e_b = parts
-        return EnergyParts(stretch=float(e_s.sum()), bend=float(e_b.sum()),
-                           total=float(e_s.sum() + e_b.sum()),
-                           stretch_density=e_s / self.target_areas,
-                           bend_density=e_b / self.target_areas)
+            value = float(parts)
+            return EnergyParts(value, {n: value for n in names},
+                               {n: np.full(self.mesh.n_faces, value) for n in names})
+        return EnergyParts(total=self._total(parts),
+                           terms={n: float(e.sum()) for n, e in zip(names, parts)},
+                           densities={n: e / self.target_areas for n, e in zip(names, parts)})
+
+
+class StretchTerm:
+    """Stretching, ``(t/8) [alpha (tr M)^2 + 2 beta tr M^2]`` per target area, exact per
+    linear triangle (module docstring); Hessian blocks 9 x 9 per face."""
+
+    name = "stretch"
+
+    def __init__(self, shell: ShellEnergy) -> None:
+        self.shell = shell
+        self.g = _sym_inv(shell.abar_e)                                       # abar_e^-1
+        self.k = shell.target_areas * shell.metric.thickness / 8.0
+        self.map = shell.block_map(shell.mesh.faces)
+
+    def evaluate(self, x: np.ndarray, order: int, projection):
+        shell = self.shell
+        faces, nv = shell.mesh.faces, shell.mesh.n_vertices
+        e, g, h = _stretch_terms(x[faces], self.g, self.k, shell.alpha, shell.beta, order)
+        if order == 0:
+            return e, None, None
+        grad = np.zeros((nv, 3))
+        for c in range(3):
+            grad[:, c] = np.bincount(faces.ravel(), g[:, :, c].ravel(), nv)
+        if order == 1:
+            return e, grad, None
+        h = h.reshape(shell.mesh.n_faces, 9, 9)
+        if projection is HessianProjection.CLAMP:
+            h = _clamp(h)
+        return e, grad, [(self.map, h.ravel())]
+
+
+class BendTerm:
+    """Bending, ``(t^3/24) [alpha (tr abar^-1 b)^2 + 2 beta tr (abar^-1 b)^2]`` with ``b``
+    from the dihedral angles of each face's three edges (module docstring): per face a
+    constant quadratic form in three angles; Hessian ``J^T K J`` per face stencil
+    (18 x 18) plus ``tau_e d2 theta_e`` per hinge (12 x 12)."""
+
+    name = "bend"
+
+    def __init__(self, shell: ShellEnergy) -> None:
+        self.shell = shell
+        topo = shell.topology
+        self.k = _bending.quadratic_form(shell.mesh.points, shell.mesh.faces, shell.metric.abar,
+                                         topo, shell.target_areas, shell.metric.thickness,
+                                         shell.alpha, shell.beta, shell.bending)
+        self.map_hinge = shell.block_map(topo.hinges)
+        self.map_face = shell.block_map(topo.stencil)
+
+    def evaluate(self, x: np.ndarray, order: int, projection):
+        shell, topo = self.shell, self.shell.topology
+        nv, nf = shell.mesh.n_vertices, shell.mesh.n_faces
+        xh = x[topo.hinges]
+        if order == 0:
+            theta, g_theta, h_theta = _hinge.dihedral_angle(xh), None, None
+        else:
+            theta, g_theta, h_theta = _hinge.dihedral_derivatives(xh, hessian=order >= 2)
+        inner = topo.face_hinge >= 0
+        psi = np.zeros(inner.shape)
+        psi[inner] = theta[topo.face_hinge[inner]]
+        kpsi = np.einsum("fij,fj->fi", self.k, psi)                          # dW_bend/dtheta_i
+        e = 0.5 * np.einsum("fi,fi->f", psi, kpsi)
+        if order == 0:
+            return e, None, None
+        # dW/dtheta per hinge: both faces of a hinge see its angle.
+        tau = np.bincount(topo.face_hinge[inner], kpsi[inner], topo.n_hinges)
+        grad = np.zeros((nv, 3))
+        if topo.n_hinges:
+            for c in range(3):
+                grad[:, c] = np.bincount(topo.hinges.ravel(),
+                                         (tau[:, None] * g_theta[:, :, c]).ravel(), nv)
+        if order == 1:
+            return e, grad, None
+        if not topo.n_hinges:
+            return e, grad, []
+        h_hinge = (tau[:, None, None, None, None] * h_theta).reshape(-1, 12, 12)
+        if projection is HessianProjection.CLAMP:
+            h_hinge = _clamp(h_hinge)
+        jac = np.zeros((nf, 3, 6, 3))                                        # d theta_i / d x_s
+        hinge = np.maximum(topo.face_hinge, 0)
+        rows = np.arange(nf)[:, None]
+        for i in range(3):
+            g_i = g_theta[hinge[:, i]] * inner[:, i, None, None]
+            jac[rows, i, topo.slot[:, i]] = g_i
+        jac = jac.reshape(nf, 3, 18)
+        gauss_newton = np.matmul(jac.transpose(0, 2, 1), np.matmul(self.k, jac))
+        return e, grad, [(self.map_hinge, h_hinge.ravel()), (self.map_face, gauss_newton.ravel())]
+
+
+register_term(TermSpec("stretch", StretchTerm, "stretching of the mid-surface against the target metric"))
+register_term(TermSpec("bend", BendTerm, "bending: hinge angles against a flat rest state"))

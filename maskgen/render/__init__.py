@@ -14,6 +14,7 @@ b'<?xml'
 """
 from __future__ import annotations
 
+import json
 import os
 from datetime import datetime, timezone
 from typing import Any, Mapping
@@ -35,10 +36,11 @@ from maskgen.render.gds import gds_bytes, read_gds  # noqa: E402
 from maskgen.render.report import report_bytes, report_dict  # noqa: E402
 
 __all__ = [
-    "Format", "OutputFormat", "format_for_path", "formats", "get_format", "register_format", "PngMode", "RenderOptions", "Tone", "dxf_bytes", "gds_bytes",
-    "png_bytes", "png_image", "provenance", "read_dxf", "read_dxf_paths", "read_gds",
-    "read_interface_paths", "read_layout", "read_svg", "read_svg_paths", "render_bytes",
-    "report_bytes", "report_dict", "svg_bytes",
+    "Format", "OutputFormat", "PngMode", "RenderOptions", "Tone", "dxf_bytes", "format_for_path",
+    "formats", "gds_bytes", "get_format", "options_dict", "png_bytes", "png_image", "provenance",
+    "read_dxf", "read_dxf_paths", "read_gds", "read_interface_paths", "read_layout", "read_svg",
+    "read_svg_paths", "register_format", "render_bytes", "render_outputs", "report_bytes",
+    "report_dict", "svg_bytes",
 ]
 
 
@@ -93,3 +95,27 @@ def read_interface_paths(path: str | os.PathLike, *, tolerance_mm: float = 1e-3
                          ) -> list[np.ndarray]:
     """Polylines ``(K, 2) float64`` mm (y up) from an SVG or DXF drawing, for ``snap``."""
     return formats.read_curves(path, tolerance_mm=tolerance_mm)
+
+
+def render_outputs(layout: Layout, paths, options: RenderOptions, *, report=None,
+                   command: str = "python") -> list[tuple[Any, Format | None, bytes]]:
+    """Everything one rendering writes: ``(path, format, bytes)`` for each of ``paths``
+    (format by extension) and, with ``report`` (a path), the JSON report (format None).
+
+    Every file is rendered before any is returned, so a failing format writes nothing.
+    """
+    fmts = [format_for_path(p) for p in paths]
+    prov = provenance(layout, command=command, render_options=options_dict(options))
+    out = [(p, f, f.write(layout, options, prov)) for p, f in zip(paths, fmts)]
+    if report is not None:
+        out.append((report, None, report_bytes(layout, outputs=[str(p) for p in paths],
+                                               options=options, provenance=prov)))
+    return out
+
+
+def options_dict(options: RenderOptions) -> dict:
+    """RenderOptions as the plain values recorded in provenance (field names, enums as text)."""
+    out = {}
+    for k, v in options.__dict__.items():
+        out[k] = v.value if hasattr(v, "value") else v
+    return json.loads(json.dumps(out))

@@ -55,3 +55,19 @@ def test_bad_template_value(run, tmp_path):
     res = run("build", t, "--out", "o/")
     assert res.exit_code == 2 and "lambda_par=-1" in res.stderr
     assert not Path("o").exists()
+
+
+def test_errors_name_flags_from_the_command_line_and_keys_from_the_template(run, tmp_path):
+    t = tmp_path / "t.toml"
+    t.write_text('pattern = "cone"\nlambda = 0.8\n')
+    res = run("build", t, "--out", "o/", "--lambda", -1)
+    assert res.exit_code == 2 and "--lambda=-1" in res.stderr
+    t.write_text('pattern = "cone"\nlambda = 0.8\nsize = -4\n')
+    res = run("build", t, "--out", "o/")
+    assert res.exit_code == 2 and "size=-4" in res.stderr and "--size" not in res.stderr
+    assert not Path("o").exists()
+
+
+def test_a_sequence_is_sent_to_frames(run, templates):
+    res = run("build", templates / "sequences" / "three-shapes.toml")
+    assert res.exit_code == 2 and "maskgen frames" in res.stderr and "pattern=None" not in res.stderr

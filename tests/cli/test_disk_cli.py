@@ -48,7 +48,7 @@ def test_calibrate_bad_data_one_line(run):
     (["disk", "sphere", "--calibration", "demo"], "--curvature-radius"),
     (["disk", "cylinder", "--calibration", "demo"], "--hole"),
     (["disk", "cone", "--calibration", "demo"], "--sin-alpha"),
-    (["disk", "cone", "--sin-alpha", "1.5", "--calibration", "demo"], "sin_alpha=1.5"),
+    (["disk", "cone", "--sin-alpha", "1.5", "--calibration", "demo"], "--sin-alpha=1.5"),
     (["disk", "sphere", "--radius", "30", "--curvature-radius", "7", "--calibration", "demo"], "radius=30 mm"),
     (["disk", "sphere", "--radius", "15", "--curvature-radius", "7", "--calibration", "demo"], "R in"),
     (["disk", "cylinder", "--hole", "2", "--radius", "10", "--calibration", "demo"], "--clip"),

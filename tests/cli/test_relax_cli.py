@@ -46,10 +46,10 @@ def test_relax_template(run):
 @pytest.mark.parametrize("args,needle", [
     (["relax"], "scene"),
     (["relax", "hexagon"], "hexagon"),
-    (["relax", "--thickness", "-1", "cone"], "thickness=-1"),
+    (["relax", "--thickness", "-1", "cone"], "--thickness=-1"),
     (["relax", "--out", "x.stl", "cone"], ".stl"),
-    (["relax", "cone", "--lambda", "-2"], "lambda_par=-2"),
-    (["relax", "--mesh-size", "0", "cone"], "mesh_size=0"),
+    (["relax", "cone", "--lambda", "-2"], "--lambda=-2"),
+    (["relax", "--mesh-size", "0", "cone"], "--mesh-size=0"),
 ])
 def test_relax_bad_input(run, args, needle):
     res = run(*args)

@@ -10,7 +10,6 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 from shapely.geometry import LineString, MultiLineString, Polygon, box
 
 from maskgen.errors import GeometryError, MaskgenError
-from maskgen.layout import Layout
 from maskgen.patterns import anticone, array, bistrip, cone, snap
 from maskgen.relax.mesh import MAX_VERTICES, disk_polygon, mesh_disk, mesh_layout, mesh_polygon
 from maskgen.relax.types import Mesh
@@ -217,10 +216,19 @@ def test_interfaces_are_refined_when_asked():
 
 
 # -- disks, annuli, holes, constraints ---------------------------------------------------------
+def _ngon_area(mesh: Mesh, radius: float) -> float:
+    """Area of the regular polygon of the mesh's rim vertices on the circle ``radius``."""
+    n = int(np.sum(np.isclose(np.hypot(*mesh.points.T), radius, rtol=1e-12)))
+    return 0.5 * n * radius ** 2 * math.sin(2 * math.pi / n)
+
+
 def test_disk_and_tiny_disk():
     for size in (1.0, 10 / 3):
         mesh = mesh_disk(10.0, size=size)
-        assert_valid(mesh, disk_polygon(10.0, size=size).area)
+        assert_valid(mesh, _ngon_area(mesh, 10.0))
+        direct = mesh_disk(10.0, size=size, levels=0)
+        assert_valid(direct, disk_polygon(10.0, size=size).area)
+        assert 0.7 < mesh.n_vertices / direct.n_vertices < 1.4
         assert euler_characteristic(mesh) == 1
         assert mesh.min_angle_deg >= ANGLE_FLOOR_DEG
     refined = mesh_disk(10.0, size=1.0, center_size=0.1)
@@ -230,11 +238,11 @@ def test_disk_and_tiny_disk():
 
 def test_annulus_hole_is_respected():
     mesh = mesh_disk(10.0, hole=3.0, size=0.8)
-    sheet = disk_polygon(10.0, hole=3.0, size=0.8)
-    assert_valid(mesh, sheet.area)
+    assert_valid(mesh, _ngon_area(mesh, 10.0) - _ngon_area(mesh, 3.0))
     assert euler_characteristic(mesh) == 0          # one hole
     r_centroid = np.hypot(*mesh.centroids().T)
-    assert r_centroid.min() > 3.0 * math.cos(math.pi / len(sheet.interiors[0].coords))
+    n_hole = int(np.sum(np.isclose(np.hypot(*mesh.points.T), 3.0, rtol=1e-12)))
+    assert r_centroid.min() > 3.0 * math.cos(math.pi / n_hole)
     r = np.hypot(*mesh.points.T)
     assert r.min() == pytest.approx(3.0, rel=1e-12) and r.max() == pytest.approx(10.0, rel=1e-12)
     assert mesh.min_angle_deg >= ANGLE_FLOOR_DEG
@@ -310,4 +318,5 @@ def test_other_entry_points_validate():
         mesh_layout("cone", size=1.0)
     with pytest.raises(GeometryError, match=f"limit max_vertices={MAX_VERTICES}"):
         mesh_layout(cone(), size=0.01)
-    assert isinstance(cone(), Layout)
+    mesh = mesh_layout(cone(), size=2.0)  # and a valid call goes through
+    assert 0 < mesh.n_vertices <= MAX_VERTICES and mesh.n_faces > 0

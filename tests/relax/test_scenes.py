@@ -6,6 +6,7 @@ import pytest
 
 from maskgen import disk
 from maskgen.errors import MaskgenError
+from maskgen.relax import ShellEnergy
 from maskgen.patterns import anticone, array, bistrip, cone
 from maskgen.scenes import Model, disk_scene, layout_scene, measure, run_preview
 
@@ -110,10 +111,13 @@ def test_halving_thickness_shrinks_zigzag_stretch_faster(bistrip_energies):
                                              (0.8, 0.5, 0.002), (0.8, 0.5, 0.2)])
 def test_extremes_are_finite(lam, nu, t_over_l):
     lay = cone(lam_par=lam, nu=nu, size=20)
-    pv = run_preview(layout_scene(lay, thickness=t_over_l * 10, element_size=20 / 8), max_iter=150)
+    sc = layout_scene(lay, thickness=t_over_l * 10, element_size=20 / 8)
+    pv = run_preview(sc, max_iter=150)
     assert np.all(np.isfinite(pv.x))
     assert math.isfinite(pv.stretch_energy) and math.isfinite(pv.bend_energy)
-    assert pv.result.status.value in ("converged", "max_iter", "line_search_failed")
+    assert pv.result.status.value == "converged", pv.result.message
+    start = ShellEnergy(sc.mesh, sc.metric).energy(sc.seed if sc.start is None else sc.start)
+    assert pv.stretch_energy + pv.bend_energy < start  # relaxing lowered the energy
 
 
 def test_disk_extremes_are_finite():

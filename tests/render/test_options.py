@@ -5,7 +5,7 @@ import dataclasses
 
 import pytest
 
-from maskgen.errors import MaskgenError, RenderError
+from maskgen.errors import RenderError
 from maskgen.render.options import OutputFormat, PngMode, RasterGrid, RenderOptions, Tone
 
 
@@ -50,7 +50,8 @@ def test_bad_options_name_value_and_range(kwargs, fragments):
     assert "\n" not in message
     for fragment in fragments:
         assert fragment in message
-    assert isinstance(info.value, (MaskgenError, ValueError))
+    with pytest.raises(RenderError):  # dataclasses.replace validates too
+        dataclasses.replace(RenderOptions(), **kwargs)
 
 
 @pytest.mark.parametrize("name,fmt", [("a.svg", "svg"), ("B.PNG", "png"), ("c.dxf", "dxf"),

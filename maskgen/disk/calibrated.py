@@ -8,7 +8,7 @@ calibration, with the report a lab keeps beside the PNG.  Nothing here writes fi
 >>> d = design_disk({"target": "sphere", "radius": 10, "curvature_radius": 7,
 ...                  "calibration": "demo", "dpi": 100})
 >>> round(d.design.rim_radius, 3), d.grey_map.pixels.shape
-(6.824, (87, 87))
+(6.987, (87, 87))
 >>> sorted(d.report(command="doctest"))[:4]
 ['calibration', 'calibration_used', 'command', 'design']
 """
@@ -33,7 +33,7 @@ from maskgen.render.grey import LAMBDA_SLACK, Dither, GreyOptions
 #: CLI names of GreyOptions' ``margin_mm`` and ``radial_samples``.
 DISK_OUTPUT_PARAMS: dict[str, Param] = table((
     Param("dpi", float, 1200.0, low=10, high=100_000, help="Resolution, dots per inch."),
-    Param("bits", int, 8, low=8, high=16, help="Grey depth (8 or 16)."),
+    Param("bits", int, 8, choices=(8, 16), help="Grey depth."),
     Param("dither", str, "none", choices=tuple(d.value for d in Dither),
           help="Binary output dithered instead of grey levels."),
     Param("margin", float, 1.0, unit="mm", low=0, high=1000, keyword="margin_mm",
@@ -128,8 +128,7 @@ class DiskDesign:
 
     def _calibrated(self):
         if self.calibration is None:
-            raise DesignError("a grey-scale map needs a calibration: give calibration="
-                              "'cal.json' or 'demo'")
+            load_calibration(None)  # raises, saying how to give one
         return self.calibration
 
     @cached_property
@@ -157,6 +156,13 @@ class DiskDesign:
         from maskgen.render.grey import grey_png_bytes
 
         return grey_png_bytes(self.grey_map, self.options, self.provenance(command))
+
+    def html_bytes(self, command: str = "python") -> bytes:
+        """The design report page (map at true size, lambda/intensity/grey(R), shape)."""
+        from maskgen.report.design import disk_html  # imported on use
+
+        return disk_html(self.design, self.grey_map, self._calibrated(), self.options,
+                         self.provenance(command), list(self.warnings))
 
     def report(self, *, command: str = "python", outputs: list[str] | tuple = ()) -> dict:
         """The sidecar report: lambda_par(R), intensity(R), grey(R), calibration, shape."""

@@ -1,0 +1,52 @@
+"""The energy-term registry: what a shell energy is the sum of.
+
+A term is built once per :class:`~maskgen.relax.energy.ShellEnergy` (it may precompute
+from the mesh, metric and connectivity there) and evaluated per state::
+
+    term = factory(shell)                       # shell: the ShellEnergy being built
+    e, grad, hess = term.evaluate(x, order, projection)
+
+``e (F,)`` is the term's energy per face (mu * mm^3), ``grad (N, 3)`` its gradient
+(``order >= 1``) and ``hess`` a list of ``(map, values)`` pairs whose
+``np.bincount(map, values, nnz)`` are its contributions to the Hessian's CSR data
+(``order == 2``; ``shell.block_map(vertices)`` gives the maps of element blocks).
+The energy, gradient, Hessian, per-face densities and the relax report
+(``<name>_energy``) sum or list every registered term; adding one is its class plus
+``register_term``.  Terms register in :mod:`maskgen.relax.energy` (stretch, bend).
+
+>>> from maskgen.relax.terms import term_names
+>>> term_names()
+('stretch', 'bend')
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+
+@dataclass(frozen=True)
+class TermSpec:
+    """A registered term: ``name``, ``factory(shell) -> term``, one line of description."""
+
+    name: str
+    factory: Callable[[Any], Any]
+    description: str = ""
+
+
+_TERMS: dict[str, TermSpec] = {}
+
+
+def register_term(spec: TermSpec) -> TermSpec:
+    if spec.name in _TERMS:
+        raise ValueError(f"energy term {spec.name!r} is registered already")
+    _TERMS[spec.name] = spec
+    return spec
+
+
+def term_specs() -> tuple[TermSpec, ...]:
+    """Registered terms in registration order (the order they are summed in)."""
+    return tuple(_TERMS.values())
+
+
+def term_names() -> tuple[str, ...]:
+    return tuple(_TERMS)

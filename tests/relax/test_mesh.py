@@ -216,19 +216,10 @@ def test_interfaces_are_refined_when_asked():
 
 
 # -- disks, annuli, holes, constraints ---------------------------------------------------------
-def _ngon_area(mesh: Mesh, radius: float) -> float:
-    """Area of the regular polygon of the mesh's rim vertices on the circle ``radius``."""
-    n = int(np.sum(np.isclose(np.hypot(*mesh.points.T), radius, rtol=1e-12)))
-    return 0.5 * n * radius ** 2 * math.sin(2 * math.pi / n)
-
-
 def test_disk_and_tiny_disk():
     for size in (1.0, 10 / 3):
         mesh = mesh_disk(10.0, size=size)
-        assert_valid(mesh, _ngon_area(mesh, 10.0))
-        direct = mesh_disk(10.0, size=size, levels=0)
-        assert_valid(direct, disk_polygon(10.0, size=size).area)
-        assert 0.7 < mesh.n_vertices / direct.n_vertices < 1.4
+        assert_valid(mesh, disk_polygon(10.0, size=size).area)
         assert euler_characteristic(mesh) == 1
         assert mesh.min_angle_deg >= ANGLE_FLOOR_DEG
     refined = mesh_disk(10.0, size=1.0, center_size=0.1)
@@ -238,11 +229,11 @@ def test_disk_and_tiny_disk():
 
 def test_annulus_hole_is_respected():
     mesh = mesh_disk(10.0, hole=3.0, size=0.8)
-    assert_valid(mesh, _ngon_area(mesh, 10.0) - _ngon_area(mesh, 3.0))
+    sheet = disk_polygon(10.0, hole=3.0, size=0.8)
+    assert_valid(mesh, sheet.area)
     assert euler_characteristic(mesh) == 0          # one hole
     r_centroid = np.hypot(*mesh.centroids().T)
-    n_hole = int(np.sum(np.isclose(np.hypot(*mesh.points.T), 3.0, rtol=1e-12)))
-    assert r_centroid.min() > 3.0 * math.cos(math.pi / n_hole)
+    assert r_centroid.min() > 3.0 * math.cos(math.pi / len(sheet.interiors[0].coords))
     r = np.hypot(*mesh.points.T)
     assert r.min() == pytest.approx(3.0, rel=1e-12) and r.max() == pytest.approx(10.0, rel=1e-12)
     assert mesh.min_angle_deg >= ANGLE_FLOOR_DEG

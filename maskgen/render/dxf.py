@@ -28,6 +28,7 @@ import numpy as np
 from ezdxf.lldxf.const import DXFError
 from shapely.geometry import MultiPolygon, Polygon, box
 
+from maskgen import resources
 from maskgen.errors import FileFormatError
 from maskgen.layout import Layout
 from maskgen.render._mask import mask_layout
@@ -71,6 +72,24 @@ def _add_rings(msp, rings, layer: str, tags=None) -> None:
                                     dxfattribs={"layer": layer})
         if tags is not None:
             entity.set_xdata(APPID, [(1000, t) for t in tags[k]])
+
+
+def _polylines(doc, rings, layer: str, tags=None) -> str:
+    """Closed 2D POLYLINEs of ``rings`` as R12 text, the tags ezdxf writes for
+    ``add_polyline2d`` (handles from the document's own generator, so ``$HANDSEED``
+    stays above them), written directly: ezdxf's entity objects cost ~70 us a vertex.
+    """
+    handle = doc.entitydb.handles.next
+    out = []
+    for k, ring in enumerate(rings):
+        pts = ring[:-1] if len(ring) > 1 and np.array_equal(ring[0], ring[-1]) else ring
+        xdata = "" if tags is None else f"1001\n{APPID}\n" + "".join(f"1000\n{t}\n" for t in tags[k])
+        out.append(f"  0\nPOLYLINE\n  5\n{handle()}\n  8\n{layer}\n 66\n1\n 10\n0.0\n 20\n0.0\n"
+                   f" 30\n0.0\n 70\n1\n{xdata}")
+        out += [f"  0\nVERTEX\n  5\n{handle()}\n  8\n{layer}\n 10\n{x!r}\n 20\n{y!r}\n 30\n0.0\n"
+                f" 70\n0\n" for x, y in pts[:, :2].tolist()]
+        out.append(f"  0\nSEQEND\n  5\n{handle()}\n  8\n{layer}\n")
+    return "".join(out)
 
 
 def glyph_block_name(char: str) -> str:
@@ -135,19 +154,20 @@ def dxf_bytes(layout: Layout, options: RenderOptions, provenance: Mapping[str, A
 
     sheet = mirror_x(layout.sheet, axis)
     lit = mirror_x(layout.lit, axis)
-    _add_rings(msp, [r for _, _, r in polygon_rings(sheet)], "SHEET")
     lit_rings = polygon_rings(lit)
-    _add_rings(msp, [r for _, _, r in lit_rings], "LIT",
-               [(f"ring={'exterior' if ext else 'hole'}", f"polygon={k}") for k, ext, _ in lit_rings])
     marks = [mirror_points(r, axis) for r in notes.mark_rings()]
     shapes = [mirror_points(r, axis) for r in notes.shape_rings()]
-    _add_rings(msp, marks, "MARKS")
-    _add_rings(msp, shapes, "LABELS")
-    glyph_extents = _add_glyphs(doc, [(ch, x, y, t.size_mm) for t in notes.texts
-                                      for ch, x, y in t.glyphs()], axis)
     opaque = sheet.difference(lit) if options.tone is Tone.LIT_CLEAR else lit
     pieces = [np.asarray(p.exterior.coords) for p in split_holes(opaque)]
-    _add_rings(msp, pieces + marks + shapes, "DRAWN")
+    polylines = "".join([
+        _polylines(doc, [r for _, _, r in polygon_rings(sheet)], "SHEET"),
+        _polylines(doc, [r for _, _, r in lit_rings], "LIT",
+                   [(f"ring={'exterior' if ext else 'hole'}", f"polygon={k}")
+                    for k, ext, _ in lit_rings]),
+        _polylines(doc, marks, "MARKS"), _polylines(doc, shapes, "LABELS"),
+        _polylines(doc, pieces + marks + shapes, "DRAWN")])
+    glyph_extents = _add_glyphs(doc, [(ch, x, y, t.size_mm) for t in notes.texts
+                                      for ch, x, y in t.glyphs()], axis)
     everything = [r for _, _, r in polygon_rings(sheet)] + [r for _, _, r in lit_rings] + marks + shapes
     extent = np.vstack([np.vstack(everything)[:, :2], *glyph_extents])
     # ezdxf copies the model space's extents into $EXTMIN/$EXTMAX as it writes
@@ -165,6 +185,9 @@ def dxf_bytes(layout: Layout, options: RenderOptions, provenance: Mapping[str, A
     doc.write(out)
     body = out.getvalue().replace(
         "  2\nHEADER\n", "  2\nHEADER\n  9\n$INSUNITS\n 70\n4\n  9\n$MEASUREMENT\n 70\n1\n", 1)
+    entities = body.index("  2\nENTITIES\n")
+    end = body.index("  0\nENDSEC\n", entities)
+    body = body[:end] + polylines + body[end:]
     return body.encode(doc.output_encoding)
 
 
@@ -173,6 +196,7 @@ def _open(source: str | os.PathLike | bytes):
         if isinstance(source, (bytes, bytearray)):
             text = bytes(source).decode("cp1252", errors="replace")
             return ezdxf.read(io.StringIO(text)), "DXF data"
+        resources.require_file_read(source, resources.READ_BYTES_PER_FILE_BYTE[".dxf"], "reading")
         return ezdxf.readfile(os.fspath(source)), os.fspath(source)
     except (OSError, DXFError, UnicodeDecodeError) as exc:
         name = "DXF data" if isinstance(source, (bytes, bytearray)) else os.fspath(source)

@@ -190,3 +190,16 @@ def test_bad_dxf(tmp_path):
         read_dxf(stream.getvalue().encode())
     with pytest.raises(FileFormatError, match="not a readable DXF"):
         read_dxf(tmp_path / "absent.dxf")
+
+
+def test_handles_are_unique_and_below_the_seed(layouts):
+    import re
+
+    data, doc = render(layouts["array_2x3"], mirror=True)
+    text = data.decode("cp1252")
+    seed = int(doc.header["$HANDSEED"], 16)
+    handles = [int(h, 16) for h in re.findall(r"\n  5\n([0-9A-F]+)\n", text)]
+    handles.remove(seed)  # the header variable itself
+    assert len(handles) == len(set(handles)) > 100 and max(handles) < seed
+    assert {e.dxf.layer for e in doc.modelspace().query("POLYLINE")} == {
+        "SHEET", "LIT", "MARKS", "LABELS", "DRAWN"}

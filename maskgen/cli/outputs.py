@@ -54,8 +54,16 @@ def write_outputs(layout: Layout, outs: list[Path], output_values: dict, *,
     options = render_options(output_values)
     rep = report_path(report, outs)
     plan_outputs([*(("--out", p) for p in outs), ("--report", rep)], force=force)
+    from maskgen.cli.progress import FrameProgress
+
+    shown = FrameProgress()  # stderr, once rendering has run (or will run) over 2 s
+    try:
+        rendered = render_outputs(layout, outs, options, report=rep, command=command,
+                                  progress=shown.step(1, 1, "rendering"))
+    finally:
+        shown.done()
     written = []
-    for path, fmt, blob in render_outputs(layout, outs, options, report=rep, command=command):
+    for path, fmt, blob in rendered:
         atomic_write(path, blob, force=force)
         written.append(path)
         click.echo(f"wrote {path} ({fmt.name if fmt is not None else 'report'})")

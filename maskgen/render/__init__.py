@@ -98,18 +98,36 @@ def read_interface_paths(path: str | os.PathLike, *, tolerance_mm: float = 1e-3
 
 
 def render_outputs(layout: Layout, paths, options: RenderOptions, *, report=None,
-                   command: str = "python") -> list[tuple[Any, Format | None, bytes]]:
+                   command: str = "python", progress=None) -> list[tuple[Any, Format | None, bytes]]:
     """Everything one rendering writes: ``(path, format, bytes)`` for each of ``paths``
     (format by extension) and, with ``report`` (a path), the JSON report (format None).
 
     Every file is rendered before any is returned, so a failing format writes nothing.
+    ``progress(stage, done, total)``, if given, is called before and after each file
+    (``stage``: format and file name) and as formats that report progress go
+    (:attr:`Format.progress`: the PNG raster, band by band), ``done / total`` being the
+    fraction of the whole rendering.
     """
     fmts = [format_for_path(p) for p in paths]
     prov = provenance(layout, command=command, render_options=options_dict(options))
-    out = [(p, f, f.write(layout, options, prov)) for p, f in zip(paths, fmts)]
+    steps, scale = len(fmts) + (report is not None), 1000
+    out = []
+    for k, (p, f) in enumerate(zip(paths, fmts)):
+        stage = f"{f.name} {os.path.basename(os.fspath(p))}"
+        kwargs = {}
+        if progress is not None:
+            progress(stage, k * scale, steps * scale)
+            if f.progress:
+                kwargs["progress"] = (lambda _s, done, total, k=k, stage=stage: progress(
+                    stage, k * scale + (scale * done) // max(total, 1), steps * scale))
+        out.append((p, f, f.write(layout, options, prov, **kwargs)))
+        if progress is not None:
+            progress(stage, (k + 1) * scale, steps * scale)
     if report is not None:
         out.append((report, None, report_bytes(layout, outputs=[str(p) for p in paths],
                                                options=options, provenance=prov)))
+        if progress is not None:
+            progress("report", steps * scale, steps * scale)
     return out
 
 

@@ -62,6 +62,10 @@ def write_outputs(layout: Layout, outs: list[Path], output_values: dict, *,
                                   progress=shown.step(1, 1, "rendering"))
     finally:
         shown.done()
+    if options.min_feature_um is not None:  # what the relief did (drawn from it just now)
+        from maskgen.render._mask import mask_layout
+
+        click.echo(f"  {mask_layout(layout, options)[1].summary()}")
     written = []
     for path, fmt, blob in rendered:
         atomic_write(path, blob, force=force)

@@ -42,6 +42,8 @@ MEDIAN_LIMIT = 0.02
 P95_LIMIT = 0.05
 #: Mirrors closer than this to an edge of the design (projector px) are left out.
 EDGE_PX = 2
+#: Values per chunk in the level models' vectorised work (bounds their temporaries).
+CHUNK = 1 << 18
 #: Dithered frames are compared as averages over this many mirrors square (the Bayer tile).
 DITHER_TILE = 8
 
@@ -100,30 +102,48 @@ class LevelModel:
         """Intensities (mW/cm^2, at the reference point) -> fractions of full level in [0, 1].
 
         Intensities are clamped into ``[black, full on]`` first (below the black level
-        nothing darker can be shown).
+        nothing darker can be shown).  Works in chunks of :data:`CHUNK` values, so a
+        frame's worth costs one output array.
         """
-        i = np.clip(np.asarray(intensity_mw_cm2, dtype=float), self.black_mw_cm2,
-                    self.full_on_mw_cm2)
-        if self.linear:
-            return (i - self.black_mw_cm2) / self.span_mw_cm2
+        i = np.asarray(intensity_mw_cm2, dtype=float)
+        out = np.empty(i.shape)
+        flat_in, flat_out = i.reshape(-1), out.reshape(-1)
         lo, hi = map(float, self.response.intensity_range_mw_cm2)
-        return np.asarray(self.response.grey(np.clip(i, lo, hi), 16), dtype=float) / 65535.0
+        for k in range(0, flat_in.size, CHUNK):
+            part = np.clip(flat_in[k:k + CHUNK], self.black_mw_cm2, self.full_on_mw_cm2)
+            if self.linear:
+                part -= self.black_mw_cm2
+                part /= self.span_mw_cm2
+            else:
+                part = np.asarray(self.response.grey(np.clip(part, lo, hi, out=part), 16),
+                                  dtype=float) / 65535.0
+            flat_out[k:k + CHUNK] = part
+        return out
 
     def intensity(self, fraction: np.ndarray) -> np.ndarray:
         """Fractions of full level (``level / (2**bits - 1)``) -> time-averaged mW/cm^2.
 
-        Level 0 gives the black level in every model.
+        Level 0 gives the black level in every model.  Works in chunks, like
+        :meth:`fraction`.
         """
-        f = np.clip(np.asarray(fraction, dtype=float), 0.0, 1.0)
-        if self.linear:
-            return self.black_mw_cm2 + self.span_mw_cm2 * f
-        out = np.full(f.shape, self.black_mw_cm2)
-        on = f > 0
-        if on.any():
-            g16 = f[on] * 65535.0
-            if hasattr(self.response, "grey_range"):  # a response measured over part of the scale
-                g16 = np.clip(g16, *self.response.grey_range(16))
-            out[on] = np.asarray(self.response.intensity(g16, 16), dtype=float)
+        f_all = np.asarray(fraction, dtype=float)
+        out = np.empty(f_all.shape)
+        flat_in, flat_out = f_all.reshape(-1), out.reshape(-1)
+        for k in range(0, flat_in.size, CHUNK):
+            f = np.clip(flat_in[k:k + CHUNK], 0.0, 1.0)
+            if self.linear:
+                f *= self.span_mw_cm2
+                f += self.black_mw_cm2
+                flat_out[k:k + CHUNK] = f
+                continue
+            part = np.full(f.shape, self.black_mw_cm2)
+            on = f > 0
+            if on.any():
+                g16 = f[on] * 65535.0
+                if hasattr(self.response, "grey_range"):  # measured over part of the scale
+                    g16 = np.clip(g16, *self.response.grey_range(16))
+                part[on] = np.asarray(self.response.intensity(g16, 16), dtype=float)
+            flat_out[k:k + CHUNK] = part
         return out
 
     def describe(self) -> dict:
@@ -201,13 +221,14 @@ def on_fraction(patterns: Sequence[tuple[np.ndarray, int, int]], box: tuple[slic
     ``L / (2**b - 1)`` of it.  Returns ``(fraction (h, w) float64, pass time us)``.
     """
     total = sum(int(t) for _, _, t in patterns)
-    acc = None
+    acc = np.zeros(np.asarray(patterns[0][0])[box].shape)
     for data, depth, t in patterns:
-        part = np.asarray(data[box], dtype=float)
-        if depth > 1:
-            part = part / ((1 << depth) - 1)
-        acc = part * t if acc is None else acc + part * t
-    return acc / total, total
+        part = np.asarray(data)[box]
+        if depth == 1:   # on/off: add the pattern's share where the mirror is on (no temporary)
+            np.add(acc, t / total, out=acc, where=part.astype(bool, copy=False))
+        else:
+            acc += part * (t / (total * ((1 << depth) - 1)))
+    return acc, total
 
 
 def dose_check(*, grey: bool, coverage: np.ndarray, target_mw_cm2: np.ndarray,
@@ -274,22 +295,28 @@ def dose_check(*, grey: bool, coverage: np.ndarray, target_mw_cm2: np.ndarray,
     frac, pass_us = on_fraction(patterns, box)
     rel = relative_field[box] if np.ndim(relative_field) else float(relative_field)
     t_total_us = pass_us * repetitions
-    dose = model.intensity(frac) * rel * (t_total_us * 1e-6)          # mJ/cm^2
     cov = coverage[box]
     full = cov >= 1.0 - 1e-9
     inner = _erode(full, margin_rows, margin_cols)
-    want_i = np.where(full, target_mw_cm2[box] / np.where(full, cov, 1.0), 0.0)
-    black_local = model.black_mw_cm2 * (rel if np.ndim(rel) else np.full(cov.shape, rel))
-    dose_cmp = dose
     if dither_tile:
         from scipy.ndimage import uniform_filter
 
-        dose_cmp = uniform_filter(dose, dither_tile, mode="nearest")
+        dose = model.intensity(frac) * rel * (t_total_us * 1e-6)           # mJ/cm^2
+        want_i = np.where(full, target_mw_cm2[box] / np.where(full, cov, 1.0), 0.0)
+        dose = uniform_filter(dose, dither_tile, mode="nearest")
         want_i = uniform_filter(want_i, dither_tile, mode="nearest")
-    want = want_i * (requested_us * 1e-6)
-    reachable = inner & (want_i > black_local * (1 + 1e-9))
-    below = int(np.count_nonzero(inner & (want_i > 0) & ~reachable))
-    dev = dose_cmp[reachable] / want[reachable] - 1.0
+        pick = inner
+        dose, want_i = dose[pick], want_i[pick]
+    else:   # only the compared mirrors, one 1-D array each
+        pick = inner
+        dose = model.intensity(frac[pick])
+        dose *= rel[pick] if np.ndim(rel) else rel
+        dose *= t_total_us * 1e-6                                          # mJ/cm^2
+        want_i = target_mw_cm2[box][pick] / cov[pick]
+    black_local = model.black_mw_cm2 * (rel[pick] if np.ndim(rel) else rel)
+    reachable = want_i > black_local * (1 + 1e-9)
+    below = int(np.count_nonzero((want_i > 0) & ~reachable))
+    dev = dose[reachable] / (want_i[reachable] * (requested_us * 1e-6)) - 1.0
     stats: dict[str, Any] = {"mirrors": int(dev.size), "below_black_level_mirrors": below}
     if dev.size:
         a = np.abs(dev)
@@ -303,12 +330,12 @@ def dose_check(*, grey: bool, coverage: np.ndarray, target_mw_cm2: np.ndarray,
     if grey and dev.size:
         passed = stats["median_abs"] <= MEDIAN_LIMIT and stats["p95_abs"] <= P95_LIMIT
     out["passed"] = bool(passed)
-    out["black_level"] = black_report(model, dose, frac, cov, rel, t_total_us, grey, material,
+    out["black_level"] = black_report(model, frac, cov, rel, t_total_us, grey, material,
                                       material_exposure_s)
     return out
 
 
-def black_report(model: LevelModel, dose: np.ndarray, frac: np.ndarray, cov: np.ndarray, rel,
+def black_report(model: LevelModel, frac: np.ndarray, cov: np.ndarray, rel,
                  t_total_us: int, grey: bool, material, material_exposure_s: float | None) -> dict:
     """Dose on the design's dark mirrors from the black level, and the lambda_par it causes."""
     dark = (frac <= 0) & ((cov > 0) if grey else (cov <= 0))

@@ -230,7 +230,8 @@ def quantise(fraction: np.ndarray, options: FrameOptions) -> np.ndarray:
     full = options.full_level
     f = np.clip(fraction, 0.0, 1.0)
     if options.dither is Quantiser.ROUND:
-        return np.rint(f * full).astype(np.uint8)
+        f *= full
+        return np.rint(f, out=f).astype(np.uint8)
     if options.dither is Quantiser.ORDERED:
         h, w = f.shape
         th = np.tile(_bayer(8), (h // 8 + 1, w // 8 + 1))[:h, :w]
@@ -341,14 +342,18 @@ def _embedded(frame: "Frame", window: GridWindow) -> "Frame | None":
     on the window's rim (then outside the window cannot be assumed to match it)."""
     if window.is_whole:
         return frame
+    arrays = [f.name for f in dataclasses.fields(frame)
+              if isinstance(getattr(frame, f.name), np.ndarray)
+              and getattr(frame, f.name).shape[:2] == window.shape]
+    fills = {name: window.rim_value(getattr(frame, name)) for name in arrays}
+    if any(fill is None for fill in fills.values()):
+        return None
     changes = {}
-    for f in dataclasses.fields(frame):
-        value = getattr(frame, f.name)
-        if isinstance(value, np.ndarray) and value.shape[:2] == window.shape:
-            fill = window.rim_value(value)
-            if fill is None:
-                return None
-            changes[f.name] = window.embed(value, fill)
+    for name in arrays:
+        changes[name] = window.embed(getattr(frame, name), fills[name])
+        # the window frame is discarded after this: let each window array go as soon as its
+        # full-grid copy exists, so the two sets are never resident together
+        object.__setattr__(frame, name, None)
     return dataclasses.replace(frame, **changes)
 
 
@@ -374,7 +379,9 @@ def in_window(warped: Warped, grid: ProjectorGrid, homography: Homography,
     if progress is not None:
         progress("levels and checks", 0, 1)
     local_grid, local_h, local_flat = warped.local(grid, flat)
-    frame = _embedded(render(warped, local_grid, local_h, local_flat), warped.window)
+    local = render(warped, local_grid, local_h, local_flat)
+    frame = _embedded(local, warped.window)
+    del local
     if frame is None:
         whole = warped.widened(grid.whole())
         frame = render(whole, grid, homography, flat)
@@ -459,27 +466,37 @@ def finish(warped: Warped, grid: ProjectorGrid, homography: Homography, response
                 "clipped_to_usable_max_px": clipped_top})
     # -- response: the level model of the frame mode (maskgen.projector.dose) ---------------
     model = levels if levels is not None else level_model(response, FrameMode.VIDEO, options.bits)
-    intensity_cmd = command * full
+    # (arrays of the window's size are reused in place: a 4K frame's window is ~20 MB each)
+    intensity_cmd = command
+    intensity_cmd *= full
     lit_px = intensity_cmd > 0
-    below = lit_px & (intensity_cmd < model.black_mw_cm2)
+    below = int(np.count_nonzero(lit_px & (intensity_cmd < model.black_mw_cm2)))
     fraction = np.zeros(grid.shape)
     if lit_px.any():
         fraction[lit_px] = model.fraction(intensity_cmd[lit_px])
+    del intensity_cmd, command, u
     log.append({"stage": "response", **model.describe(),
                 "intensity_range_mw_cm2": [lo_i, full], "reference_point": "field centre",
-                "below_black_level_px": int(below.sum())})
+                "below_black_level_px": below})
     # -- quantise ---------------------------------------------------------------------
     level_array = quantise(fraction, options)
     full_level = options.full_level
+    max_error = None
+    if options.dither is Quantiser.ROUND:
+        fraction *= full_level
+        fraction -= level_array
+        max_error = float(np.max(np.abs(fraction), initial=0.0))
+    del fraction
     log.append({"stage": "quantise", "bits": options.bits, "dither": options.dither.value,
-                "max_level_error": float(np.max(np.abs(level_array - fraction * full_level), initial=0.0))
-                if options.dither is Quantiser.ROUND else None})
+                "max_level_error": max_error})
     on = level_array > 0
     delivered = np.zeros(grid.shape)
     if on.any():
-        delivered[on] = model.intensity(level_array[on].astype(float) / full_level)
-    relative = flat.field / correction.field_reference if flat is not None else 1.0
-    delivered = delivered * relative / dose_scale
+        delivered[on] = model.intensity(level_array[on] * (1.0 / full_level))
+    if flat is not None:
+        delivered *= flat.field
+        delivered /= correction.field_reference
+    delivered /= dose_scale
     frame = Frame(level_array, options.bits, coverage, target, delivered, lit, usable, tuple(log), {})
     checks = area_check(frame, design, grid, homography)
     checks["roundtrip"] = roundtrip_check(frame, design, grid, homography, options)

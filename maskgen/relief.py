@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+import shapely.ops
 from shapely.geometry import MultiPolygon, Polygon
 
 from maskgen.check import check_geometry
@@ -92,7 +93,12 @@ class TipChange:
 
 @dataclass(frozen=True)
 class Relief:
-    """Result of :func:`relieve`: the relieved layout and what changed."""
+    """Result of :func:`relieve`: the relieved layout and what changed.
+
+    ``gaps_left``: ``(x_mm, y_mm, gap_mm)`` where two polygons of one colour still come
+    closer than the minimum feature (point contacts that are not cone-cell centres are
+    found, not split); a shop's DRC will flag them.
+    """
 
     layout: Layout
     min_feature_um: float
@@ -103,6 +109,7 @@ class Relief:
     incompatible_length_mm: float
     max_mismatch: float
     lit_area_change_mm2: float
+    gaps_left: tuple[tuple[float, float, float], ...] = ()
 
     @property
     def max_tip_change_rad(self) -> float:
@@ -121,7 +128,10 @@ class Relief:
                 f"split, {len(self.corners)} acute corner(s) filleted; largest tip Omega "
                 f"change {math.degrees(self.max_tip_change_rad):.3g} deg, at most "
                 f"{math.degrees(self.introduced_rad):.3g} deg brought in by one sheet-edge "
-                f"fillet, interface off +-theta {1e3 * self.incompatible_length_mm:.3g} um")
+                f"fillet, interface off +-theta {1e3 * self.incompatible_length_mm:.3g} um"
+                + (f"; {len(self.gaps_left)} gap(s) under the minimum left (at "
+                   f"{self.gaps_left[0][0]:.4g}, {self.gaps_left[0][1]:.4g} mm)"
+                   if self.gaps_left else ""))
 
     def as_dict(self) -> dict:
         return {"min_feature_um": self.min_feature_um, "tone": self.tone,
@@ -131,6 +141,7 @@ class Relief:
                 "incompatible_length_um": 1e3 * self.incompatible_length_mm,
                 "max_mismatch": self.max_mismatch,
                 "lit_area_change_mm2": self.lit_area_change_mm2,
+                "gaps_left": [{"x_mm": x, "y_mm": y, "gap_mm": g} for x, y, g in self.gaps_left],
                 "tips": [t.as_dict() for t in self.tips],
                 "corners": [c.as_dict() for c in self.corners]}
 
@@ -313,7 +324,22 @@ def relieve(layout: Layout, min_feature_um: float, *, tone: str = "lit-clear") -
         base, lit=lit, tips=tuple(merged),
         params={**dict(base.params), "min_feature_um": float(min_feature_um)},
         notes=(*base.notes, note))
+    gaps = _gaps(lit, d) + _gaps(as_multipolygon(sheet.difference(lit)), d)
     return Relief(relieved_layout, float(min_feature_um), tone, contacts, changes,
                   tuple(corners), float(check.length_mm[off].sum()),
                   float(check.mismatch[off].max()) if off.any() else 0.0,
-                  float(lit.area - layout.lit.area))
+                  float(lit.area - layout.lit.area), tuple(gaps))
+
+
+def _gaps(region: MultiPolygon, d: float) -> list[tuple[float, float, float]]:
+    """Where two polygons of ``region`` come closer than ``d``: midpoint and gap, mm."""
+    polys = list(region.geoms)
+    if len(polys) < 2:
+        return []
+    left, right = shapely.STRtree(polys).query(polys, predicate="dwithin", distance=d * (1 - 1e-9))
+    out = []
+    for i, j in zip(left, right):
+        if i < j:
+            a, b = shapely.ops.nearest_points(polys[i], polys[j])
+            out.append(((a.x + b.x) / 2, (a.y + b.y) / 2, float(a.distance(b))))
+    return sorted(out)

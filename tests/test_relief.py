@@ -94,6 +94,7 @@ def test_relieved_layouts_pass_a_width_and_space_check_and_keep_every_omega(buil
     layout = build()
     relief = relieve(layout, D_UM, tone=tone)
     drc_clean(relief.layout, tone)
+    assert relief.gaps_left == ()
     for change in relief.tips:  # interior tips: the relief inside a loop keeps its Omega
         assert abs(change.change_rad) < 1e-9, change
         assert change.after >= 1
@@ -146,3 +147,18 @@ def test_every_mask_format_draws_the_relieved_geometry(tmp_path, ext):
     assert report["relief"]["contacts_split"] == 4
     assert len(report["relief"]["tips"]) == len(layout.tips)
     assert len(report["tips"]) == len(relief.layout.tips)
+
+
+def test_contacts_it_cannot_split_are_found_and_said():
+    from shapely.geometry import box
+
+    from maskgen.layout import Layout, find_tips
+    from maskgen.material import Material
+
+    material, sheet = Material(0.8, 0.5), box(-5, -5, 15, 15)
+    lit = MultiPolygon([box(0, 0, 5, 5), box(5, 5, 10, 10)])  # corner to corner at (5, 5)
+    layout = Layout("drawn", sheet, lit, material, tips=find_tips(lit, sheet, material))
+    relief = relieve(layout, D_UM)
+    assert relief.contacts_split == 0
+    assert relief.gaps_left == ((5.0, 5.0, 0.0),)
+    assert "1 gap(s) under the minimum left (at 5, 5 mm)" in relief.summary()

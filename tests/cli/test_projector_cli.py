@@ -264,3 +264,19 @@ def test_every_bad_option_is_one_line_exit_2(run, tmp_path, case, needle):
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("maskgen: error:") and needle in lines[0], lines
     assert "Traceback" not in res.output and not Path("g.json").exists()
+
+
+def test_a_camera_model_that_does_not_fit_exits_1_and_writes_nothing(run, tmp_path, monkeypatch):
+    """Through a distorting lens with --lens none the target's corners miss the pinhole
+    model by ~0.1 camera px RMS; with the acceptance threshold below that, the check fails."""
+    import maskgen.projector.register as register_module
+
+    rig, profile = small_rig_files(run, tmp_path)
+    monkeypatch.setattr(register_module, "MAX_CAMERA_RMS_PX", 0.05)
+    res = run("projector", "calibrate", "--device", profile, "--target", "target.png",
+              "--target-square", 3.5, "--board", "centre.png", "--photo", "shot-centre.png",
+              "--lens", "none", "--out", "g.json")
+    assert res.exit_code == 1, res.output
+    line = res.stderr.strip().splitlines()[-1]
+    assert line.startswith("maskgen: error: calibration failed:") and "--lens" in line
+    assert not Path("g.json").exists()

@@ -301,6 +301,9 @@ Examples:
 def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits, dither, supersample,
            led, out, preview, photo, html, allow_dose_error, force, **step_opts):
     from maskgen import __version__
+    from maskgen._malloc import return_freed_memory
+
+    return_freed_memory()  # frame-sized temporaries: keep resident memory at what is live
     from maskgen.cli.progress import FrameProgress
     from maskgen.projector.manifest import Manifest, pack_images, schedule
     from maskgen.projector.sequence import prepare_step, read_sequence

@@ -44,6 +44,8 @@ P95_LIMIT = 0.05
 EDGE_PX = 2
 #: Values per chunk in the level models' vectorised work (bounds their temporaries).
 CHUNK = 1 << 18
+#: Rows of the design's box the dose check handles at once.
+BAND_ROWS = 128
 #: Dithered frames are compared as averages over this many mirrors square (the Bayer tile).
 DITHER_TILE = 8
 
@@ -204,12 +206,13 @@ def level_model(response, frame_mode: FrameMode | str, bits: int = 8, *,
 
 def _erode(mask: np.ndarray, rows: int, cols: int) -> np.ndarray:
     """``mask`` with every pixel within ``rows`` / ``cols`` of a False pixel cleared."""
-    from scipy.ndimage import binary_erosion
+    import cv2
 
     if rows == 0 and cols == 0:
         return mask
-    return binary_erosion(mask, structure=np.ones((2 * rows + 1, 2 * cols + 1), bool),
-                          border_value=0)
+    kernel = np.ones((2 * rows + 1, 2 * cols + 1), np.uint8)
+    out = cv2.erode(mask.astype(np.uint8), kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    return out.astype(bool)
 
 
 def on_fraction(patterns: Sequence[tuple[np.ndarray, int, int]], box: tuple[slice, slice]
@@ -292,58 +295,84 @@ def dose_check(*, grey: bool, coverage: np.ndarray, target_mw_cm2: np.ndarray,
     r0, r1 = max(0, rows[0] - pad), min(coverage.shape[0], rows[-1] + pad + 1)
     c0, c1 = max(0, cols[0] - pad), min(coverage.shape[1], cols[-1] + pad + 1)
     box = (slice(r0, r1), slice(c0, c1))
-    frac, pass_us = on_fraction(patterns, box)
-    rel = relative_field[box] if np.ndim(relative_field) else float(relative_field)
-    t_total_us = pass_us * repetitions
-    cov = coverage[box]
-    full = cov >= 1.0 - 1e-9
+    total_us = sum(int(t) for _, _, t in patterns)
+    t_total_us = total_us * repetitions
+    cov_box = coverage[box]
+    full = cov_box >= 1.0 - 1e-9
     inner = _erode(full, margin_rows, margin_cols)
-    if dither_tile:
-        from scipy.ndimage import uniform_filter
+    rel_box = relative_field[box] if np.ndim(relative_field) else None
+    rel_scalar = None if np.ndim(relative_field) else float(relative_field)
+    devs, below, dark_n, dark_rel = [], 0, 0, 0.0
+    # row bands of the box: the temporaries stay small, whatever the frame's size; dithered
+    # frames are averaged over tiles first, so they take the whole box at once
+    band = cov_box.shape[0] if dither_tile else BAND_ROWS
+    for b0 in range(0, cov_box.shape[0], band):
+        b1 = min(cov_box.shape[0], b0 + band)
+        rows_b = slice(r0 + b0, r0 + b1)
+        frac, _ = on_fraction(patterns, (rows_b, box[1]))
+        cov = cov_box[b0:b1]
+        rel = rel_box[b0:b1] if rel_box is not None else rel_scalar
+        dark = (frac <= 0) & ((cov > 0) if grey else (cov <= 0))
+        dark_n += int(np.count_nonzero(dark))
+        if dark.any():
+            dark_rel = max(dark_rel, float(np.max(rel[dark])) if rel_box is not None else rel_scalar)
+        pick = inner[b0:b1]
+        if dither_tile:
+            from scipy.ndimage import uniform_filter
 
-        dose = model.intensity(frac) * rel * (t_total_us * 1e-6)           # mJ/cm^2
-        want_i = np.where(full, target_mw_cm2[box] / np.where(full, cov, 1.0), 0.0)
-        dose = uniform_filter(dose, dither_tile, mode="nearest")
-        want_i = uniform_filter(want_i, dither_tile, mode="nearest")
-        pick = inner
-        dose, want_i = dose[pick], want_i[pick]
-    else:   # only the compared mirrors, one 1-D array each
-        pick = inner
-        dose = model.intensity(frac[pick])
-        dose *= rel[pick] if np.ndim(rel) else rel
-        dose *= t_total_us * 1e-6                                          # mJ/cm^2
-        want_i = target_mw_cm2[box][pick] / cov[pick]
-    black_local = model.black_mw_cm2 * (rel[pick] if np.ndim(rel) else rel)
-    reachable = want_i > black_local * (1 + 1e-9)
-    below = int(np.count_nonzero((want_i > 0) & ~reachable))
-    dev = dose[reachable] / (want_i[reachable] * (requested_us * 1e-6)) - 1.0
+            dose = model.intensity(frac) * rel * (t_total_us * 1e-6)       # mJ/cm^2
+            ok = full[b0:b1]
+            want_i = np.where(ok, target_mw_cm2[rows_b, box[1]] / np.where(ok, cov, 1.0), 0.0)
+            dose = uniform_filter(dose, dither_tile, mode="nearest")[pick]
+            want_i = uniform_filter(want_i, dither_tile, mode="nearest")[pick]
+        else:   # only the compared mirrors, one 1-D array each
+            dose = model.intensity(frac[pick])
+            dose *= rel[pick] if rel_box is not None else rel
+            dose *= t_total_us * 1e-6                                      # mJ/cm^2
+            want_i = target_mw_cm2[rows_b, box[1]][pick] / cov[pick]
+        del frac
+        black_local = model.black_mw_cm2 * (rel[pick] if rel_box is not None else rel)
+        reachable = want_i > black_local * (1 + 1e-9)
+        below += int(np.count_nonzero((want_i > 0) & ~reachable))
+        # float32 is ample for percentiles of a few % and halves the one big array kept
+        devs.append((dose[reachable] / (want_i[reachable] * (requested_us * 1e-6)) - 1.0)
+                    .astype(np.float32))
+    dev = np.concatenate(devs) if devs else np.zeros(0, np.float32)
+    del devs
     stats: dict[str, Any] = {"mirrors": int(dev.size), "below_black_level_mirrors": below}
     if dev.size:
         a = np.abs(dev)
-        stats.update({"median": float(np.median(dev)), "median_abs": float(np.median(a)),
-                      "p95_abs": float(np.percentile(a, 95)), "max_abs": float(a.max())})
+        median = float(np.median(dev, overwrite_input=True))
+        del dev
+        med_abs, p95 = np.percentile(a, [50, 95], overwrite_input=True)
+        stats.update({"median": median, "median_abs": float(med_abs), "p95_abs": float(p95),
+                      "max_abs": float(a.max())})
     out["delivered_over_design"] = stats
     out["limits"] = {"median_abs": MEDIAN_LIMIT, "p95_abs": P95_LIMIT,
                      "applies": "grey-scale steps" if grey else "grey-scale steps (this step is on/off: "
                                                                   "recorded only)"}
     passed = True
-    if grey and dev.size:
+    if grey and stats["mirrors"]:
         passed = stats["median_abs"] <= MEDIAN_LIMIT and stats["p95_abs"] <= P95_LIMIT
     out["passed"] = bool(passed)
-    out["black_level"] = black_report(model, frac, cov, rel, t_total_us, grey, material,
+    if not dark_n:
+        dark_rel = float(np.max(relative_field)) if np.ndim(relative_field) else rel_scalar
+    out["black_level"] = black_report(model, dark_n, dark_rel, t_total_us, grey, material,
                                       material_exposure_s)
     return out
 
 
-def black_report(model: LevelModel, frac: np.ndarray, cov: np.ndarray, rel,
+def black_report(model: LevelModel, dark_mirrors: int, dark_relative_max: float,
                  t_total_us: int, grey: bool, material, material_exposure_s: float | None) -> dict:
-    """Dose on the design's dark mirrors from the black level, and the lambda_par it causes."""
-    dark = (frac <= 0) & ((cov > 0) if grey else (cov <= 0))
-    per_rel = float(np.max(rel[dark])) if np.ndim(rel) and dark.any() else float(np.max(rel))
-    dose_max = model.black_mw_cm2 * per_rel * t_total_us * 1e-6
+    """Dose on the design's dark mirrors from the black level, and the lambda_par it causes.
+
+    ``dark_mirrors``: level-0 mirrors counted in the design's box; ``dark_relative_max``:
+    the brightest full-on field (relative to the reference point) over them.
+    """
+    dose_max = model.black_mw_cm2 * dark_relative_max * t_total_us * 1e-6
     out: dict[str, Any] = {"black_level_mw_cm2": model.black_mw_cm2,
                            "measured": model.black_measured,
-                           "exposed_s": t_total_us * 1e-6, "dark_mirrors_in_box": int(dark.sum()),
+                           "exposed_s": t_total_us * 1e-6, "dark_mirrors_in_box": int(dark_mirrors),
                            "dark_dose_max_mj_cm2": dose_max,
                            "where": "level-0 mirrors inside the sheet" if grey else
                                     "unlit mirrors around the lit region (design box)"}

@@ -458,7 +458,7 @@ def finish(warped: Warped, grid: ProjectorGrid, homography: Homography, response
     if not (math.isfinite(dose_scale) and 0.5 < dose_scale < 2.0):
         raise RenderError(f"dose_scale={dose_scale!r} must be close to 1")
     log = [warped.log]
-    u = target * dose_scale / usable
+    u = target * (dose_scale / usable)
     clipped_top = int(np.count_nonzero(u > 1.0 + INTENSITY_SLACK))
     command = np.clip(u, 0.0, 1.0, out=u)  # fraction of full scale; u is done with
     command *= correction.attenuation
@@ -471,10 +471,12 @@ def finish(warped: Warped, grid: ProjectorGrid, homography: Homography, response
     intensity_cmd *= full
     lit_px = intensity_cmd > 0
     below = int(np.count_nonzero(lit_px & (intensity_cmd < model.black_mw_cm2)))
-    fraction = np.zeros(grid.shape)
-    if lit_px.any():
-        fraction[lit_px] = model.fraction(intensity_cmd[lit_px])
-    del intensity_cmd, command, u
+    lit_values = intensity_cmd[lit_px]
+    fraction = intensity_cmd   # the same buffer, now holding fractions of full level
+    fraction[...] = 0.0
+    if lit_values.size:
+        fraction[lit_px] = model.fraction(lit_values)
+    del intensity_cmd, command, u, lit_values
     log.append({"stage": "response", **model.describe(),
                 "intensity_range_mw_cm2": [lo_i, full], "reference_point": "field centre",
                 "below_black_level_px": below})
@@ -485,12 +487,14 @@ def finish(warped: Warped, grid: ProjectorGrid, homography: Homography, response
     if options.dither is Quantiser.ROUND:
         fraction *= full_level
         fraction -= level_array
-        max_error = float(np.max(np.abs(fraction), initial=0.0))
-    del fraction
+        np.abs(fraction, out=fraction)
+        max_error = float(np.max(fraction, initial=0.0))
     log.append({"stage": "quantise", "bits": options.bits, "dither": options.dither.value,
                 "max_level_error": max_error})
     on = level_array > 0
-    delivered = np.zeros(grid.shape)
+    delivered = fraction       # the buffer again: the fractions are done with
+    delivered[...] = 0.0
+    del fraction
     if on.any():
         delivered[on] = model.intensity(level_array[on] * (1.0 / full_level))
     if flat is not None:

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import functools
 import math
+import mmap
 from dataclasses import dataclass
 from enum import Enum
 from typing import Iterator, Sequence
@@ -52,6 +53,32 @@ COVERAGE_EPS = 1e-9
 #: Most mirrors a grid may have: 8K (7680 x 4320).  Rendering holds several float64
 #: arrays of the grid's size, so a larger grid is refused before anything is allocated.
 MAX_MIRRORS = 7680 * 4320
+
+
+#: Arrays from this size up are embedded in memory that is kept off huge pages.
+SPARSE_MIN_BYTES = 8 << 20
+
+
+def _sparse_zeros(shape: tuple[int, ...], dtype) -> np.ndarray:
+    """A zeroed array whose untouched pages stay unallocated.
+
+    numpy asks the kernel for 2 MB transparent huge pages on large arrays, so writing a
+    window into a zeroed 4K frame makes the whole band of rows resident (50 MB of a
+    66 MB float64 frame for a 1632-row window).  An anonymous mmap advised
+    ``MADV_NOHUGEPAGE`` allocates 4 kB pages as they are written: the window's rows
+    only (29 MB there).  Falls back to ``np.zeros`` where madvise is not offered.
+    """
+    dtype = np.dtype(dtype)
+    nbytes = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
+    advice = getattr(mmap, "MADV_NOHUGEPAGE", None)
+    if nbytes < SPARSE_MIN_BYTES or advice is None:
+        return np.zeros(shape, dtype)
+    buffer = mmap.mmap(-1, nbytes)
+    try:
+        buffer.madvise(advice)
+    except OSError:
+        pass
+    return np.frombuffer(buffer, dtype=dtype).reshape(shape)
 
 
 class PixelLayout(str, Enum):
@@ -388,7 +415,7 @@ class GridWindow:
         if self.is_whole:
             return values
         shape = self.full.shape + values.shape[2:]
-        out = np.zeros(shape, values.dtype) if fill == 0 else np.full(shape, fill, values.dtype)
+        out = _sparse_zeros(shape, values.dtype) if fill == 0 else np.full(shape, fill, values.dtype)
         out[self.slices] = values
         return out
 

@@ -241,3 +241,15 @@ def test_a_coarse_grey_step_fails_the_dose_check_unless_allowed(run, cap):
     assert res.exit_code == 0 and "written anyway" in res.output
     check = json.loads(Path("b/manifest.json").read_text())["steps"][0]["checks"]["dose"]
     assert not check["passed"] and check["delivered_over_design"]["p95_abs"] > 0.05
+
+
+def test_edge_margin_erosion_matches_scipy():
+    """The margin (cv2.erode) equals binary erosion by the same rectangle, borders outside."""
+    from scipy.ndimage import binary_erosion
+
+    from maskgen.projector.dose import _erode
+
+    mask = np.random.default_rng(1).random((120, 90)) > 0.03
+    for rows, cols in ((2, 2), (4, 2), (10, 3)):
+        want = binary_erosion(mask, structure=np.ones((2 * rows + 1, 2 * cols + 1), bool), border_value=0)
+        assert np.array_equal(_erode(mask, rows, cols), want)

@@ -32,22 +32,42 @@ def _cells(layout: Layout, xy: np.ndarray):
     return xy[:, 0] - (x0 + (2 * i + 1) * hx), xy[:, 1] - (y0 + (2 * j + 1) * hy)
 
 
-def isometric_shape(layout: Layout, xy: np.ndarray) -> np.ndarray:
-    """Map reference points ``xy (N, 2)`` mm to the exact isometry, ``(N, 3)`` mm.
-
-    Supported for ``cone``, ``anticone`` and ``array`` layouts; x is contracted by
-    ``lam_par`` about the sheet centre, y kept, z from the folds above.
-    """
-    if layout.name not in ("cone", "anticone", "array"):
-        raise PatternError(f"no closed-form isometry for pattern {layout.name!r} "
-                           "(available: cone, anticone, array)")
+def _shape(layout: Layout, xy: np.ndarray, saddle: bool) -> np.ndarray:
     xy = np.asarray(xy, float).reshape(-1, 2)
     m = layout.material
     s, gamma, lam = m.pyramid_slope, m.gamma, m.lam_par
     u, v = _cells(layout, xy)
-    if layout.name == "anticone":
+    if saddle:
         lit = np.abs(v) <= gamma * np.abs(u)
         z = np.where(lit, -(s / gamma) * v * np.sign(u), -s * u * np.sign(v))
     else:
         z = -np.maximum(s * np.abs(u), s * np.abs(v) / gamma)
     return np.column_stack([lam * xy[:, 0], xy[:, 1], z])
+
+
+def pyramid_shape(layout: Layout, xy: np.ndarray) -> np.ndarray:
+    """The pyramid of each cone cell (cone, array): ``xy (N, 2)`` mm -> ``(N, 3)`` mm."""
+    return _shape(layout, xy, saddle=False)
+
+
+def saddle_shape(layout: Layout, xy: np.ndarray) -> np.ndarray:
+    """The four-facet saddle of each anti-cone cell: ``xy (N, 2)`` mm -> ``(N, 3)`` mm."""
+    return _shape(layout, xy, saddle=True)
+
+
+def isometric_shape(layout: Layout, xy: np.ndarray) -> np.ndarray:
+    """Map reference points ``xy (N, 2)`` mm to the exact isometry, ``(N, 3)`` mm.
+
+    The isometry is the one the layout's pattern registers
+    (:attr:`maskgen.patterns.registry.Pattern.isometry`: the pyramid for ``cone`` and
+    ``array``, the saddle for ``anticone``); x is contracted by ``lam_par`` about the
+    sheet centre, y kept, z from the folds above.
+    """
+    from maskgen.patterns.registry import find_pattern, patterns
+
+    pattern = find_pattern(layout.name)
+    if pattern is None or pattern.isometry is None:
+        known = ", ".join(p.name for p in patterns() if p.isometry is not None)
+        raise PatternError(f"no closed-form isometry for pattern {layout.name!r} "
+                           f"(available: {known})")
+    return pattern.isometry(layout, xy)

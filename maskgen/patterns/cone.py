@@ -28,6 +28,7 @@ from shapely.ops import unary_union
 
 from maskgen import resources
 from maskgen.errors import PatternError
+from maskgen.isometry import pyramid_shape, saddle_shape
 from maskgen.layout import Layout, as_multipolygon, find_tips
 from maskgen.material import Material
 from maskgen.params import Param
@@ -43,7 +44,7 @@ def _sheet_dims(size: float, width: float | None, height: float | None) -> tuple
 
 def _material(lam_par: float, nu: float) -> Material:
     material = Material(lam_par, nu)
-    if math.isinf(material.gamma):
+    if math.isinf(material.gamma) or material.gamma > 1e9:  # wedges 1e-9 of a cell wide
         raise PatternError(
             f"nu={nu!r} gives theta=90 deg: cone wedges have zero width; "
             "cone patterns need nu > 0"
@@ -78,6 +79,8 @@ def _cell_polygons(xs: np.ndarray, ys: np.ndarray, gamma: float, polarity: str) 
                 horizontal = [[c, rb, rt], [c, lt, lb]]
             for ring in vertical if polarity == "cone" else horizontal:
                 ring = [p for k, p in enumerate(ring) if k == 0 or p != ring[k - 1]]
+                if len(ring) < 3:  # a wedge that rounding collapsed to a line
+                    continue
                 poly = Polygon(ring)
                 if poly.area > 0:
                     polys.append(poly)
@@ -222,26 +225,20 @@ def _cell_length(layout: Layout) -> float:
     return 0.5 * min(p["width_mm"] / p.get("nx", 1), p["height_mm"] / p.get("ny", 1))
 
 
-def _isometry(layout: Layout, xy: np.ndarray) -> np.ndarray:
-    from maskgen.isometry import isometric_shape
-
-    return isometric_shape(layout, xy)
-
-
 _COUNT = dict(kind=int, low=1, high=200)
 register(Pattern(
     "cone", cone, (*material_params(), *sheet_params(20.0)),
     summary="Cone: four rays at +-theta from the centre; the wedges containing the y axis "
             "are lit and close up into a cone tip (angular deficit Omega).",
     example="maskgen cone --lambda 0.9 --size 20 --out output/cone.svg --out output/cone.png",
-    isometry=_isometry, seed_name="pyramid", smooth_start=True, scene_length=_cell_length,
+    isometry=pyramid_shape, seed_name="pyramid", smooth_start=True, scene_length=_cell_length,
     apex=True, sample={"lambda_par": 0.8, "size": 10.0}))
 register(Pattern(
     "anticone", anticone, (*material_params(), *sheet_params(20.0)),
     summary="Anti-cone: the dual of the cone; the wedges containing the x axis are lit and "
             "open up into a saddle-like tip (angular surplus Omega).",
     example="maskgen anticone --lambda 0.8 --size 20 --out output/anticone.dxf",
-    isometry=_isometry, seed_name="saddle", smooth_start=True, scene_length=_cell_length,
+    isometry=saddle_shape, seed_name="saddle", smooth_start=True, scene_length=_cell_length,
     sample={"lambda_par": 0.8, "size": 10.0}))
 register(Pattern(
     "array", array, (*material_params(), *sheet_params(40.0),
@@ -250,5 +247,5 @@ register(Pattern(
     summary="Array: nx x ny cone cells tiling the sheet; the +-theta lines run on across "
             "cells, giving cone tips at cell centres and anti-cone tips where the lines kink.",
     example="maskgen array --lambda 0.8 --size 40 --nx 3 --ny 2 --out output/array.svg",
-    isometry=_isometry, seed_name="pyramid", scene_length=_cell_length,
+    isometry=pyramid_shape, seed_name="pyramid", scene_length=_cell_length,
     sample={"lambda_par": 0.8, "size": 20.0, "nx": 2, "ny": 1}))

@@ -49,17 +49,30 @@ def adler32_combine(adler1: int, adler2: int, length2: int) -> int:
     return sum1 | (sum2 << 16)
 
 
-def _deflate_piece(data, level: int) -> tuple[bytes, int, int]:
-    engine = zlib.compressobj(level, zlib.DEFLATED, -15, 8, STRATEGY)
+def _deflate_piece(piece, level: int) -> tuple[bytes, int, int]:
+    """``piece``: bytes-like, or ``(bytes-like, its Adler-32)`` when the caller knows it."""
+    data, adler = piece if isinstance(piece, tuple) else (piece, None)
     data = memoryview(data).cast("B")
+    engine = zlib.compressobj(level, zlib.DEFLATED, -15, 8, STRATEGY)
     body = engine.compress(data) + engine.flush(zlib.Z_SYNC_FLUSH)
-    return body, zlib.adler32(data), len(data)
+    return body, zlib.adler32(data) if adler is None else adler, len(data)
+
+
+def sparse_adler32(positions: np.ndarray, values: np.ndarray, length: int) -> int:
+    """Adler-32 (RFC 1950) of ``length`` bytes that are zero but ``values`` at the
+    ``positions``: ``A = 1 + sum(b_i)``, ``B = length + sum((length - i) b_i)``, mod 65521,
+    without the bytes (zlib's pass over a 400 MB mask costs 0.12 s)."""
+    v = values.astype(np.int64)
+    a = (1 + int(v.sum())) % _ADLER_BASE
+    weights = (length - positions.astype(np.int64)) % _ADLER_BASE
+    b = (length + int((weights * v % _ADLER_BASE).sum())) % _ADLER_BASE
+    return (b << 16) | a
 
 
 def zlib_stream(pieces: Iterable, *, level: int = LEVEL, workers: int | None = None,
                 on_piece: Callable[[], None] | None = None) -> Iterator[bytes]:
     """One zlib stream (RFC 1950) of the concatenated ``pieces`` (bytes-like: bytes or
-    C-contiguous arrays), deflated in parallel.
+    C-contiguous arrays, or ``(bytes-like, Adler-32)``), deflated in parallel.
 
     Yields the stream in order: header, each piece's deflate blocks, the final empty
     block and the Adler-32.  At most ``2 * workers`` pieces are in flight, so memory is
@@ -126,18 +139,23 @@ def grey_levels(cover: np.ndarray) -> np.ndarray:
     return np.rint(255.0 * (1.0 - np.clip(cover, 0.0, 1.0))).astype(np.uint8)
 
 
-def sub_filtered(runs: Runs, width_px: int) -> np.ndarray:
+def sub_filtered(runs: Runs, width_px: int) -> tuple[np.ndarray, int]:
     """The band's grey rows PNG-Sub-filtered: ``(rows, width_px + 1) uint8``, filter byte
-    first.  Nonzero only where the grey level changes (uint8 arithmetic wraps, as PNG's
-    filters do)."""
+    first, and its Adler-32.  Nonzero only where the grey level changes (uint8
+    arithmetic wraps, as PNG's filters do)."""
     grey = grey_levels(runs.cover)
     delta = grey.copy()
     same_row = np.concatenate([[False], runs.row[1:] == runs.row[:-1]])
     delta[same_row] = grey[same_row] - grey[np.flatnonzero(same_row) - 1]
-    out = np.zeros((runs.rows, width_px + 1), dtype=np.uint8)
+    stride = width_px + 1
+    out = np.zeros((runs.rows, stride), dtype=np.uint8)
     out[:, 0] = SUB
-    out.ravel()[runs.row * (width_px + 1) + 1 + runs.col] = delta
-    return out
+    at = runs.row * stride + 1 + runs.col
+    out.ravel()[at] = delta
+    nonzero = delta != 0
+    positions = np.concatenate([np.arange(runs.rows, dtype=np.int64) * stride, at[nonzero]])
+    values = np.concatenate([np.full(runs.rows, SUB, dtype=np.uint8), delta[nonzero]])
+    return out, sparse_adler32(positions, values, out.size)
 
 
 def unfilter_sub(filtered: np.ndarray) -> np.ndarray:

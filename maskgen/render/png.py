@@ -61,12 +61,13 @@ Progress = Callable[[str, int, int], None]
 
 
 def _filtered_bands(layout: Layout, options: RenderOptions, version: str | None
-                    ) -> tuple[RasterGrid, int, Iterator[np.ndarray]]:
+                    ) -> tuple[RasterGrid, int, Iterator]:
     """The grid and the image as PNG-filtered bands of rows (filter byte first).
 
-    Grey: rows Sub-filtered (:func:`maskgen.render._pngwrite.sub_filtered`); 1-bit:
-    packed bits, filter 0.  Only the cells edges cross are computed; no band holds more
-    than :data:`~maskgen.render._raster.BAND_ROWS` rows.
+    Grey: ``(rows, Adler-32)``, rows Sub-filtered
+    (:func:`maskgen.render._pngwrite.sub_filtered`); 1-bit: packed bits, filter 0.
+    Only the cells edges cross are computed; no band holds more than
+    :data:`~maskgen.render._raster.BAND_ROWS` rows.
     """
     if version is None:
         from maskgen import __version__ as version
@@ -117,7 +118,7 @@ def png_image(layout: Layout, options: RenderOptions, *, version: str | None = N
         return Image.fromarray(clear)  # bool -> mode "1", True = white = clear
     grey = np.empty((grid.height_px, grid.width_px), dtype=np.uint8)
     r0 = 0
-    for band in bands:
+    for band, _ in bands:
         grey[r0:r0 + len(band)] = _pngwrite.unfilter_sub(band)
         r0 += len(band)
     return Image.fromarray(grey)  # uint8 -> mode "L"

@@ -24,6 +24,16 @@ def test_adler32_combine_matches_zlib_on_split_data():
         assert _pngwrite.adler32_combine(zlib.adler32(a), zlib.adler32(b), len(b)) == zlib.adler32(data)
 
 
+def test_sparse_adler32_matches_zlib():
+    rng = np.random.default_rng(5)
+    for length in (1, 17, 65_521, 300_007):
+        positions = np.sort(rng.choice(length, min(length, 500), replace=False))
+        values = rng.integers(1, 256, len(positions)).astype(np.uint8)
+        data = np.zeros(length, dtype=np.uint8)
+        data[positions] = values
+        assert _pngwrite.sparse_adler32(positions, values, length) == zlib.adler32(data.tobytes())
+
+
 def test_parallel_zlib_stream_inflates_to_the_pieces():
     rng = np.random.default_rng(4)
     pieces = [bytes(rng.integers(0, 3, n, dtype=np.uint8)) for n in (0, 10, 70_000, 5, 300_000)]

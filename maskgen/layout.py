@@ -200,35 +200,46 @@ def find_tips(lit: BaseGeometry, sheet: Polygon, material: Material,
     interior = shapely.distance(shapely.points(ends), sheet.boundary) > tol
     c, s = math.cos(director_rad), math.sin(director_rad)
     rot = np.array([[c, s], [-s, c]])
-    tips = []
-    lit_prepared = lit
-    shapely.prepare(lit_prepared)
-    for u in range(len(uniq)):
-        idx = np.flatnonzero(inverse == u)
-        if not interior[idx[0]]:
-            continue
-        p = ends[idx[0]]
-        others = ends[idx ^ 1]  # the other end of each incident segment
-        dirs = others - p
-        ang = np.sort(np.mod(np.arctan2(dirs[:, 1], dirs[:, 0]), 2 * np.pi))
-        ang = ang[np.concatenate([[True], np.diff(ang) > 1e-12])]
-        if len(ang) < 2:
-            continue
-        nxt = np.roll(ang, -1)
-        span = np.mod(nxt - ang, 2 * np.pi)
-        span[span == 0] = 2 * np.pi
-        mid = ang + span / 2
-        r = 1e-6 * size
-        probe = p + r * np.column_stack([np.cos(mid), np.sin(mid)])
-        is_lit = shapely.contains_xy(lit_prepared, probe[:, 0], probe[:, 1])
-        if not is_lit.any():
-            continue
-        u1 = np.column_stack([np.cos(ang), np.sin(ang)])[is_lit] @ rot.T
-        u2 = np.column_stack([np.cos(nxt), np.sin(nxt)])[is_lit] @ rot.T
-        change = material.sector_angle_change(u1, u2)
-        # a lit sector of exactly 2 pi never occurs at an interface vertex
-        deficit = -float(change.sum())
-        if abs(deficit) > min_angle_rad:
-            tips.append(Tip(float(p[0]), float(p[1]), deficit))
+    # every vertex at once: its incident edges' directions sorted by angle, the sectors
+    # between neighbours, a probe inside each sector telling whether it is lit
+    first = np.full(len(uniq), len(ends))
+    np.minimum.at(first, inverse, np.arange(len(ends)))  # the vertex's first end: its point
+    keep = interior[first][inverse]
+    end = np.flatnonzero(keep)
+    if len(end) == 0:
+        return ()
+    vertex = inverse[end]
+    dirs = ends[end ^ 1] - ends[first[vertex]]  # the other end of each incident segment
+    ang = np.mod(np.arctan2(dirs[:, 1], dirs[:, 0]), 2 * np.pi)
+    order = np.lexsort((ang, vertex))
+    vertex, ang = vertex[order], ang[order]
+    new_vertex = np.concatenate([[True], vertex[1:] != vertex[:-1]])
+    distinct = new_vertex | np.concatenate([[True], np.diff(ang) > 1e-12])
+    vertex, ang, new_vertex = vertex[distinct], ang[distinct], new_vertex[distinct]
+    start = np.flatnonzero(new_vertex)
+    count = np.diff(np.append(start, len(ang)))
+    group_start = np.repeat(start, count)
+    following = np.arange(len(ang)) + 1
+    wrap = np.append(start[1:], len(ang))  # one past each vertex's last sector
+    following[wrap - 1] = start  # the last sector closes on the first direction
+    nxt = ang[following]
+    span = np.mod(nxt - ang, 2 * np.pi)
+    span[span == 0] = 2 * np.pi
+    mid = ang + span / 2
+    p = ends[first[vertex]]
+    r = 1e-6 * size
+    probe = p + r * np.column_stack([np.cos(mid), np.sin(mid)])
+    shapely.prepare(lit)
+    is_lit = shapely.contains_xy(lit, probe[:, 0], probe[:, 1]) & (count[np.searchsorted(
+        start, group_start)] >= 2)
+    u1 = np.column_stack([np.cos(ang), np.sin(ang)])[is_lit] @ rot.T
+    u2 = np.column_stack([np.cos(nxt), np.sin(nxt)])[is_lit] @ rot.T
+    change = material.sector_angle_change(u1, u2)
+    # a lit sector of exactly 2 pi never occurs at an interface vertex
+    deficit = -np.bincount(np.searchsorted(start, group_start[is_lit]), weights=change,
+                           minlength=len(start))
+    at = ends[first[vertex[start]]]
+    found = (np.abs(deficit) > min_angle_rad) & (count >= 2)
+    tips = [Tip(float(x), float(y), float(d)) for (x, y), d in zip(at[found], deficit[found])]
     tips.sort(key=lambda t: (t.y_mm, t.x_mm))
     return tuple(tips)

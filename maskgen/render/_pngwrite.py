@@ -50,8 +50,9 @@ def adler32_combine(adler1: int, adler2: int, length2: int) -> int:
 
 
 def _deflate_piece(piece, level: int) -> tuple[bytes, int, int]:
-    """``piece``: bytes-like, or ``(bytes-like, its Adler-32)`` when the caller knows it."""
-    data, adler = piece if isinstance(piece, tuple) else (piece, None)
+    """``piece``: bytes-like, or ``(bytes-like, its Adler-32[, release])`` when the
+    caller knows the checksum (``release`` is called by the stream once deflated)."""
+    data, adler = piece[:2] if isinstance(piece, tuple) else (piece, None)
     data = memoryview(data).cast("B")
     engine = zlib.compressobj(level, zlib.DEFLATED, -15, 8, STRATEGY)
     body = engine.compress(data) + engine.flush(zlib.Z_SYNC_FLUSH)
@@ -83,22 +84,26 @@ def zlib_stream(pieces: Iterable, *, level: int = LEVEL, workers: int | None = N
     yield bytes([0x78, 0x01 if level < 2 else 0x5E])  # deflate, 32 kB window, level class
     # (the second byte's check bits make the 16-bit header a multiple of 31)
     adler = 1
+
+    def finish(item):
+        nonlocal adler
+        future, piece = item
+        body, a, n = future.result()
+        if isinstance(piece, tuple) and len(piece) > 2:
+            piece[2]()  # the caller may reuse the piece's memory now
+        adler = adler32_combine(adler, a, n)
+        if on_piece:
+            on_piece()
+        return body
+
     with ThreadPoolExecutor(max_workers=workers) as pool:
         queue = []
-        for data in pieces:
-            queue.append(pool.submit(_deflate_piece, data, level))
+        for piece in pieces:
+            queue.append((pool.submit(_deflate_piece, piece, level), piece))
             while len(queue) >= 2 * workers:
-                body, a, n = queue.pop(0).result()
-                adler = adler32_combine(adler, a, n)
-                if on_piece:
-                    on_piece()
-                yield body
-        for future in queue:
-            body, a, n = future.result()
-            adler = adler32_combine(adler, a, n)
-            if on_piece:
-                on_piece()
-            yield body
+                yield finish(queue.pop(0))
+        for item in queue:
+            yield finish(item)
     yield zlib.compressobj(level, zlib.DEFLATED, -15).flush(zlib.Z_FINISH)  # empty final block
     yield struct.pack(">I", adler)
 
@@ -139,23 +144,47 @@ def grey_levels(cover: np.ndarray) -> np.ndarray:
     return np.rint(255.0 * (1.0 - np.clip(cover, 0.0, 1.0))).astype(np.uint8)
 
 
-def sub_filtered(runs: Runs, width_px: int) -> tuple[np.ndarray, int]:
+class Buffers:
+    """Band buffers handed back once deflated: a reused buffer only has the bytes its
+    last band set cleared, instead of 5 MB allocated, faulted in and zeroed a band."""
+
+    def __init__(self) -> None:
+        self._free: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def take(self, rows: int, stride: int) -> np.ndarray:
+        for k, (buf, written) in enumerate(self._free):
+            if buf.shape == (rows, stride):
+                del self._free[k]
+                buf.ravel()[written] = 0
+                return buf
+        return np.zeros((rows, stride), dtype=np.uint8)
+
+    def give(self, buf: np.ndarray, written: np.ndarray) -> None:
+        self._free.append((buf, written))
+
+
+def sub_filtered(runs: Runs, width_px: int, buffers: Buffers | None = None) -> tuple:
     """The band's grey rows PNG-Sub-filtered: ``(rows, width_px + 1) uint8``, filter byte
-    first, and its Adler-32.  Nonzero only where the grey level changes (uint8
-    arithmetic wraps, as PNG's filters do)."""
+    first, and its Adler-32; with ``buffers``, also the function that hands the rows'
+    memory back.  Nonzero only where the grey level changes (uint8 arithmetic wraps,
+    as PNG's filters do)."""
     grey = grey_levels(runs.cover)
     delta = grey.copy()
     same_row = np.concatenate([[False], runs.row[1:] == runs.row[:-1]])
     delta[same_row] = grey[same_row] - grey[np.flatnonzero(same_row) - 1]
     stride = width_px + 1
-    out = np.zeros((runs.rows, stride), dtype=np.uint8)
+    out = (np.zeros((runs.rows, stride), dtype=np.uint8) if buffers is None
+           else buffers.take(runs.rows, stride))
     out[:, 0] = SUB
     at = runs.row * stride + 1 + runs.col
     out.ravel()[at] = delta
     nonzero = delta != 0
     positions = np.concatenate([np.arange(runs.rows, dtype=np.int64) * stride, at[nonzero]])
     values = np.concatenate([np.full(runs.rows, SUB, dtype=np.uint8), delta[nonzero]])
-    return out, sparse_adler32(positions, values, out.size)
+    adler = sparse_adler32(positions, values, out.size)
+    if buffers is None:
+        return out, adler
+    return out, adler, lambda: buffers.give(out, at)
 
 
 def unfilter_sub(filtered: np.ndarray) -> np.ndarray:

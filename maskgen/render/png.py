@@ -60,12 +60,13 @@ def opaque_rings(layout: Layout, options: RenderOptions, page: Page,
 Progress = Callable[[str, int, int], None]
 
 
-def _filtered_bands(layout: Layout, options: RenderOptions, version: str | None
-                    ) -> tuple[RasterGrid, int, Iterator]:
+def _filtered_bands(layout: Layout, options: RenderOptions, version: str | None,
+                    buffers: _pngwrite.Buffers | None = None) -> tuple[RasterGrid, int, Iterator]:
     """The grid and the image as PNG-filtered bands of rows (filter byte first).
 
     Grey: ``(rows, Adler-32)``, rows Sub-filtered
-    (:func:`maskgen.render._pngwrite.sub_filtered`); 1-bit: packed bits, filter 0.
+    (:func:`maskgen.render._pngwrite.sub_filtered`; with ``buffers``, the rows' memory
+    is reused once handed back); 1-bit: packed bits, filter 0.
     Only the cells edges cross are computed; no band holds more than
     :data:`~maskgen.render._raster.BAND_ROWS` rows.
     """
@@ -82,7 +83,7 @@ def _filtered_bands(layout: Layout, options: RenderOptions, version: str | None
         bands = (_pngwrite.bilevel_packed(runs, grid.width_px)
                  for runs in centre_runs(edges, grid.width_px, grid.height_px))
     else:
-        bands = (_pngwrite.sub_filtered(runs, grid.width_px)
+        bands = (_pngwrite.sub_filtered(runs, grid.width_px, buffers)
                  for runs in coverage_runs(edges, grid.width_px, grid.height_px))
     return grid, n_bands, bands
 
@@ -135,7 +136,7 @@ def png_bytes(layout: Layout, options: RenderOptions, provenance: Mapping[str, A
     as each band is written.
     """
     version = str(provenance.get("maskgen_version", "")) or None
-    grid, n_bands, bands = _filtered_bands(layout, options, version)
+    grid, n_bands, bands = _filtered_bands(layout, options, version, _pngwrite.Buffers())
     page = Page.around(layout.sheet.bounds, options.margin_mm)
     meta = file_metadata(provenance, options, page)
     meta["raster"] = {"width_px": grid.width_px, "height_px": grid.height_px,

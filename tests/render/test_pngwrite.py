@@ -95,3 +95,13 @@ def test_png_file_decodes_to_the_dense_rendering(layout, options):
     np.testing.assert_array_equal(np.asarray(png_image(layout, options)), expected)
     assert meta["raster"]["width_px"] == expected.shape[1] and meta["command"] == "test"
     assert 0 < (expected == expected.flat[0]).mean() < 1  # not a blank image
+
+
+def test_reused_band_buffers_keep_every_band_right():
+    """Seven bands with two workers: bands 5 and 6 are written into buffers handed back."""
+    layout = array(lam_par=0.8, nx=3, ny=2, size=20.0)
+    options = RenderOptions(dpi=1500)
+    with Image.open(io.BytesIO(png_bytes(layout, options, provenance(layout)))) as image:
+        pixels = np.asarray(image)
+    assert pixels.shape[0] > 6 * 256
+    np.testing.assert_array_equal(pixels, np.asarray(png_image(layout, options)))

@@ -72,6 +72,19 @@ print(json.dumps({"stages": out, "sizes": sizes}))
 """
 
 
+SMALL_DXF = r"""
+import json
+from maskgen.patterns import anticone, array, bistrip, cone
+from maskgen.render import provenance, render_bytes
+from maskgen.render.options import OutputFormat, RenderOptions
+sizes = {}
+for layout in (cone(lam_par=0.8), anticone(lam_par=0.8), bistrip(lam_par=0.8), array(lam_par=0.8)):
+    sizes[layout.name] = len(render_bytes(layout, OutputFormat("dxf"), RenderOptions(),
+                                          provenance(layout)))
+print(json.dumps(sizes))
+"""
+
+
 def export(rev: str, into: Path) -> Path:
     """``git archive`` of ``rev`` unpacked in ``into``; returns the folder."""
     dest = into / rev.replace("/", "_")
@@ -94,6 +107,12 @@ def env_for(src: Path) -> dict:
 
 def stages(src: Path) -> dict:
     run = subprocess.run([sys.executable, "-c", STAGES], cwd=src, env=env_for(src),
+                         check=True, capture_output=True, text=True)
+    return json.loads(run.stdout.strip().splitlines()[-1])
+
+
+def small_dxf(src: Path) -> dict:
+    run = subprocess.run([sys.executable, "-c", SMALL_DXF], cwd=src, env=env_for(src),
                          check=True, capture_output=True, text=True)
     return json.loads(run.stdout.strip().splitlines()[-1])
 
@@ -136,6 +155,7 @@ def main() -> None:
             results[key] = {"stages": best([stages(src[key]) for _ in range(args.repeat)]),
                             "command": min((command(src[key], work) for _ in range(args.repeat)),
                                            key=lambda r: r["wall"])}
+        dxf = {key: small_dxf(src[key]) for key in revs}
         relieved = min((command(src["new"], tmp / "work-new", ("--min-feature", "10"))
                         for _ in range(args.repeat)), key=lambda r: r["wall"])
     load = os.getloadavg()
@@ -159,6 +179,11 @@ def main() -> None:
     print("|---|---|---|")
     for f in FORMATS:
         print(f"| a.{f} | {oc['sizes'][f] / 1e3:.0f} | {nc['sizes'][f] / 1e3:.0f} |")
+    print("\nDXF of the small default masks (labels on: glyphs were written twice before):\n")
+    print("| mask | " + " | ".join(f"{revs[k]} kB" for k in ("old", "new")) + " |")
+    print("|---|---|---|")
+    for name in dxf["old"]:
+        print(f"| {name} | {dxf['old'][name] / 1e3:.0f} | {dxf['new'][name] / 1e3:.0f} |")
     for name, run in (("new", nc), ("new --min-feature 10", relieved)):
         if run["stderr"].strip():
             print(f"\n{name} stderr:\n" + run["stderr"].rstrip())

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
 from maskgen.errors import OutputCollisionError, OutputExistsError, OutputWriteError
+from maskgen.resources import require_disk_space
 
 #: Temporary files of the naming scheme before the pid was part of it are removed once
 #: they are this old (s): no write takes that long between creating and renaming.
@@ -200,6 +201,8 @@ def atomic_write(path: str | os.PathLike, data: bytes | Callable[[Path], None], 
     except OSError as exc:
         raise _write_error(path, exc, existed) from None
     remove_stale_parts(path)
+    if isinstance(data, (bytes, bytearray)):
+        require_disk_space(path, len(data))
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.",
                                    suffix=".part" + path.suffix, dir=path.parent)

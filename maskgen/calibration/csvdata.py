@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from maskgen import resources
 from maskgen.calibration._fitting import frozen_array
 from maskgen.errors import CalibrationError
 
@@ -343,6 +344,7 @@ def parse_projector_csv(text: str, source: str = "<text>") -> ProjectorData:
 
 def _read_text(path: str | os.PathLike) -> str:
     path = Path(path)
+    resources.require_file_read(path, resources.CSV_BYTES_PER_FILE_BYTE, "reading")
     try:
         raw = path.read_bytes()
     except OSError as exc:

@@ -288,17 +288,19 @@ def fit_projector(data: ProjectorData, *, model: ProjectorModel | str = Projecto
     gamma = fit_gamma(grey, intensity, float(g_max))
     noise, source = fit.estimate_noise(std, count, x, mean, data.source)
     sem = fit.standard_errors(std, count, noise)
-    problem = fit.monotone_problem(x, mean, sem, noise, source, increasing=True,
-                                   n_sigma=monotone_sigma,
-                                   quantity=f"{data.source}: intensity_mw_cm2", x_label="grey",
-                                   unit=" mW/cm2")
-    warnings = fit.accept_non_monotone(problem, allow_non_monotone)
+    # a response that does not rise at all is refused as such (no flag accepts it), before
+    # the finer question of reversals within noise
     knots = fit.isotonic(mean, fit.isotonic_weights(sem, mean), increasing=True)
     if not knots[-1] - knots[0] > 1e-9 * knots[-1]:
         raise CalibrationError(
             f"{data.source}: intensity_mw_cm2 does not rise with grey (monotone fit "
             f"{knots[0]:.6g} mW/cm2 at grey {x[0]:g}, {knots[-1]:.6g} at {x[-1]:g}); a response "
             "must increase from its black level to full on")
+    problem = fit.monotone_problem(x, mean, sem, noise, source, increasing=True,
+                                   n_sigma=monotone_sigma,
+                                   quantity=f"{data.source}: intensity_mw_cm2", x_label="grey",
+                                   unit=" mW/cm2")
+    warnings = fit.accept_non_monotone(problem, allow_non_monotone)
     if knots[-1] < 1e-6:
         raise CalibrationError(f"{data.source}: the full-on intensity {knots[-1]:.6g} mW/cm2 is below "
                                "1e-06 mW/cm2 (1 nW/cm2): readings in W/cm2 or a dark meter?")

@@ -263,6 +263,8 @@ def loads(text: str | bytes, source: str = "<json>") -> Calibration:
         d = json.loads(text)
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise FileFormatError(f"{source}: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise FileFormatError(f"{source}: nested too deeply to be a calibration file") from None
     return from_json_dict(d, source)
 
 

@@ -65,5 +65,6 @@ def check(ctx, file, lam_par, nu, angle_tol, mismatch_tol, min_length, json_out,
         blob = json.dumps({**result.summary(), "file": str(path), "lambda_par": lam_par,
                            "nu": nu, "offender_list": offenders}, indent=2).encode()
         atomic_write(json_out, blob, force=force)
+        click.echo(f"wrote {json_out} (json)")
     click.echo("PASS" if result.success else "FAIL")
     ctx.exit(0 if result.success else 1)

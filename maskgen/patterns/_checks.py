@@ -6,9 +6,18 @@ import math
 from maskgen.errors import PatternError
 
 
-def positive_length(name: str, value: float, *, upper: float = 10_000.0) -> float:
-    """A length in mm, finite, in (0, upper]."""
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or not 0 < value <= upper:
+#: Shortest length a pattern takes, mm: 1 um, below any mask's resolution (1e-308 mm
+#: made shapely drop the geometry's rings and fail).
+MIN_LENGTH_MM = 1e-3
+
+
+def positive_length(name: str, value: float, *, upper: float = 10_000.0,
+                    lower: float = MIN_LENGTH_MM) -> float:
+    """A length in mm, finite, in [lower, upper]."""
+    if (not isinstance(value, (int, float)) or not math.isfinite(value)
+            or not (value > 0 and lower <= value <= upper)):
+        if isinstance(value, (int, float)) and 0 < value < lower:
+            raise PatternError(f"{name}={value!r} must be a length in mm in [{lower:g}, {upper:g}]")
         raise PatternError(f"{name}={value!r} must be a length in mm in (0, {upper:g}]")
     return float(value)
 

@@ -87,7 +87,7 @@ def bistrip(*, lam_par: float = 0.9, nu: float = 0.5, width: float = 40.0,
     if lit_side not in ("right", "left"):
         raise PatternError(f"lit_side={lit_side!r} must be 'right' or 'left'")
     if pitch is not None:
-        pitch = positive_length("pitch", pitch, upper=span_y)  # at most one tooth across
+        pitch = positive_length("pitch", pitch, upper=span_y, lower=0.0)  # <= one tooth across
         if span_y / pitch > MAX_TEETH * (1 + 1e-9):  # the cap --teeth has, also for --pitch
             raise PatternError(f"pitch={pitch:g} mm gives {span_y / pitch:.3g} teeth across "
                                f"height={span_y:g} mm; at most {MAX_TEETH} (pitch >= "

@@ -5,6 +5,7 @@ All return ``(N, 2) float64`` in mm, y up; errors name the value or the file lin
 from __future__ import annotations
 
 import csv
+import io
 from pathlib import Path
 from typing import Any
 
@@ -36,21 +37,33 @@ def parse_points(text: str) -> np.ndarray:
 
 def read_curve_csv(path: Path) -> np.ndarray:
     """x,y columns (mm) from a CSV with or without a header (``;`` and decimal commas too)."""
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise FileFormatError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    for encoding in ("utf-8-sig", "cp1252"):  # Excel on Windows still writes cp1252
+        try:
+            text = raw.decode(encoding)
+            break
+        except UnicodeDecodeError:
+            continue
+    else:
+        raise FileFormatError(f"{path}: not UTF-8 or Windows-1252 text")
+    if "\x00" in text:
+        raise FileFormatError(f"{path}: binary data, not a CSV of x,y rows")
+    sample = text[:4096]
+    delim = ";" if sample.count(";") > sample.count(",") else ","
     rows = []
-    with open(path, newline="", encoding="utf-8-sig") as fh:
-        sample = fh.read(4096)
-        fh.seek(0)
-        delim = ";" if sample.count(";") > sample.count(",") else ","
-        for n, row in enumerate(csv.reader(fh, delimiter=delim), 1):
-            cells = [c.strip().replace(",", ".") if delim == ";" else c.strip() for c in row]
-            if not cells or not cells[0] or cells[0].startswith("#"):
-                continue
-            try:
-                rows.append([float(cells[0]), float(cells[1])])
-            except (ValueError, IndexError):
-                if rows:
-                    raise FileFormatError(f"{path}:{n}: {row!r} is not an x,y pair of numbers") from None
-                continue  # a header line
+    for n, row in enumerate(csv.reader(io.StringIO(text, newline=""), delimiter=delim), 1):
+        cells = [c.strip().replace(",", ".") if delim == ";" else c.strip() for c in row]
+        if not cells or not cells[0] or cells[0].startswith("#"):
+            continue
+        try:
+            rows.append([float(cells[0]), float(cells[1])])
+        except (ValueError, IndexError):
+            if rows:
+                raise FileFormatError(f"{path}:{n}: {row!r} is not an x,y pair of numbers") from None
+            continue  # a header line
     if len(rows) < 2:
         raise FileFormatError(f"{path}: needs at least 2 x,y rows (mm)")
     return np.array(rows)

@@ -13,6 +13,9 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
+from maskgen._cio import captured_fds
+from maskgen.errors import ResourceError
+
 
 class NewtonLinearSolver:
     """Solve ``(H + shift I) p = rhs`` with ``pinned`` DOFs held at zero.
@@ -105,11 +108,17 @@ class NewtonLinearSolver:
                 p[self.pinned] = 0.0
                 return p, True
         try:
-            lu = sla.splu(mat.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                          options=dict(SymmetricMode=True))
+            with captured_fds(1, 2):  # SuperLU prints "Can't expand MemType" when out of memory
+                lu = sla.splu(mat.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                              options=dict(SymmetricMode=True))
         except RuntimeError:            # exactly singular
             self._lu = None
             return None, False
+        except (MemoryError, SystemError):  # SuperLU's failed malloc surfaces as SystemError
+            raise ResourceError(
+                f"the sparse factorisation of a {mat.shape[0]}-unknown Hessian ran out of memory "
+                "(the process may use less than --max-memory says); use a larger --mesh-size "
+                "or --quality draft") from None
         self.factorisations += 1
         definite = bool(np.all(lu.perm_r == lu.perm_c) and np.all(lu.U.diagonal() > 0))
         self._lu = lu if definite else None

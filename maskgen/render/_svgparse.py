@@ -187,12 +187,20 @@ def _arc(p0, rx, ry, phi_deg, large, sweep, p1, tol: float) -> np.ndarray:
     phi = math.radians(phi_deg)
     c, s = math.cos(phi), math.sin(phi)
     dx, dy = (p0 - p1) / 2
-    x1, y1 = c * dx + s * dy, -s * dx + c * dy
-    lam = (x1 / rx) ** 2 + (y1 / ry) ** 2
-    if lam > 1:
-        rx, ry = rx * math.sqrt(lam), ry * math.sqrt(lam)
+    x1, y1 = float(c * dx + s * dy), float(-s * dx + c * dy)
+    aspect = ry / rx
+    if not math.isfinite(aspect) or aspect == 0:  # radii too unequal for floats: a line
+        return p1[None, :]
+    # radii too small for the chord are scaled up to fit (F.6.6), written so a radius of
+    # 1e-300 does not overflow (x1 / rx)**2
+    fit_rx = math.hypot(x1, y1 / aspect)
+    if fit_rx > rx:
+        rx, ry = fit_rx, fit_rx * aspect
     num = max(rx * rx * ry * ry - rx * rx * y1 * y1 - ry * ry * x1 * x1, 0.0)
-    k = math.sqrt(num / (rx * rx * y1 * y1 + ry * ry * x1 * x1))
+    den = rx * rx * y1 * y1 + ry * ry * x1 * x1
+    if not (den > 0 and math.isfinite(num / den)):  # radii that underflow: a straight line
+        return p1[None, :]
+    k = math.sqrt(num / den)
     if large == sweep:
         k = -k
     cxp, cyp = k * rx * y1 / ry, -k * ry * x1 / rx
@@ -329,17 +337,19 @@ def parse_svg(data: bytes, tolerance_mm: float = 1e-3, source: str = "SVG") -> S
     shapes: list[Shape] = []
     unread: list[tuple[str, frozenset[str]]] = []
 
-    def walk(el: ET.Element, ctm: np.ndarray, layers: frozenset[str]) -> None:
+    def walk(el: ET.Element, ctm: np.ndarray, layers: frozenset[str]) -> list:
+        """Read ``el``; return its children to walk (a stack, not recursion: 3000 nested
+        groups exceeded Python's recursion limit)."""
         tag = local(el.tag)
         if _hidden(el):
-            return
+            return []
         if tag == "g":
             names = {v.strip().lower() for v in (el.get("id"), el.get(INKSCAPE_LABEL)) if v}
             layers = layers | names
         if tag in UNREAD:
             unread.append((f"<{tag}>", layers))
         if tag in SKIP or tag in UNREAD:
-            return
+            return []
         style = el.get("style", "").replace(" ", "")
         if el.get("clip-path") or el.get("mask") or "clip-path:" in style or "mask:" in style:
             unread.append((f"a clipped or masked <{tag}>", layers))
@@ -350,10 +360,11 @@ def parse_svg(data: bytes, tolerance_mm: float = 1e-3, source: str = "SVG") -> S
                 with np.errstate(all="ignore"):  # 1e999 reads as inf; the reader refuses it
                     mm = pts @ ctm[:2, :2].T + ctm[:2, 2]
                 shapes.append(Shape(mm, closed, layers))
-        for child in el:
-            walk(child, ctm, layers)
+        return [(child, ctm, layers) for child in el]
 
-    walk(root, top, frozenset())
+    stack = [(root, top, frozenset())]
+    while stack:
+        stack.extend(reversed(walk(*stack.pop())))  # document order
     return SvgDocument(tuple(shapes), height, root, tuple(unread))
 
 

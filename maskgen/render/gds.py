@@ -19,9 +19,7 @@ from __future__ import annotations
 
 import os
 import re
-import sys
 import tempfile
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -30,6 +28,8 @@ import numpy as np
 import shapely
 from shapely.geometry import MultiPolygon, Polygon, box
 
+from maskgen import resources
+from maskgen._cio import captured_fds
 from maskgen.errors import FileFormatError
 from maskgen.layout import Layout, as_multipolygon
 from maskgen.render._mask import mask_layout
@@ -117,36 +117,14 @@ def _library(source: str | os.PathLike | bytes) -> tuple[gdstk.Library, str]:
     name = os.fspath(source)
     if not Path(name).is_file():
         raise FileFormatError(f"{name}: no such GDSII file")
-    with _c_stderr() as said:
+    resources.require_file_read(name, resources.READ_BYTES_PER_FILE_BYTE[".gds"], "reading")
+    with captured_fds(2) as said:
         try:
             return gdstk.read_gds(name), name
         except (RuntimeError, OSError, ValueError) as exc:
             error = exc
     detail = " ".join(said()).replace("[GDSTK] ", "").strip() or str(error)
     raise FileFormatError(f"{name}: not a readable GDSII file ({detail})") from None
-
-
-@contextmanager
-def _c_stderr():
-    """Capture what C code writes to file descriptor 2 (gdstk prints ``[GDSTK] ...``
-    lines there), so a read error is one line of ours; yields a function returning
-    the captured lines."""
-    lines: list[str] = []
-    sys.stderr.flush()
-    try:
-        saved = os.dup(2)
-    except OSError:  # no stderr to protect
-        yield lambda: lines
-        return
-    with tempfile.TemporaryFile() as sink:
-        os.dup2(sink.fileno(), 2)
-        try:
-            yield lambda: lines
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
-            sink.seek(0)
-            lines.extend(sink.read().decode("utf-8", "replace").splitlines())
 
 
 def read_gds(source: str | os.PathLike | bytes) -> tuple[Polygon, MultiPolygon, dict]:

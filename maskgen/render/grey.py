@@ -27,6 +27,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 from PIL import Image, PngImagePlugin
 
+from maskgen import resources
 from maskgen.errors import RenderError
 from maskgen.render.options import MAX_PIXELS, dpi_advice, largest_dpi
 
@@ -43,6 +44,9 @@ class Dither(str, Enum):
 
 #: Lowest resolution of a grey map, dots per inch.
 MIN_DPI = 10.0
+#: Most radial samples: 1e6 already needs ~1 GiB and 19 s; the default 4097 interpolates
+#: lambda_par to ~1e-8 (bench disk_tradeoff), and 1e7 took 9.7 GB and 103 s.
+MAX_SAMPLES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -70,8 +74,9 @@ class GreyOptions:
             raise RenderError(f"bits={self.bits!r} must be 8 or 16")
         if not (math.isfinite(self.margin_mm) and 0 <= self.margin_mm <= 1000):
             raise RenderError(f"margin_mm={self.margin_mm!r} must be in [0, 1000] mm")
-        if not (isinstance(self.radial_samples, int) and 17 <= self.radial_samples <= 10_000_000):
-            raise RenderError(f"radial_samples={self.radial_samples!r} must be an integer in [17, 1e7]")
+        if not (isinstance(self.radial_samples, int) and 17 <= self.radial_samples <= MAX_SAMPLES):
+            raise RenderError(f"radial_samples={self.radial_samples!r} must be an integer in "
+                              f"[17, {MAX_SAMPLES}]")
         object.__setattr__(self, "dither", Dither(self.dither))
 
     @property
@@ -128,6 +133,8 @@ def render_disk(lambda_at: Callable[[np.ndarray], np.ndarray], radius: float, ho
     """
     bits = options.bits
     n = options.radial_samples
+    resources.require(f"a radial grid of {n} samples", n * resources.DISK_BYTES_PER_SAMPLE,
+                      "use fewer --samples (the default 4097 interpolates to ~1e-8)")
     R = np.linspace(hole, radius, n)
     lam_lo, lam_hi = calibration.lambda_range
     lam = np.asarray(lambda_at(R), float)
@@ -156,6 +163,8 @@ def render_disk(lambda_at: Callable[[np.ndarray], np.ndarray], radius: float, ho
                           f"{MAX_PIXELS / 1e6:.0f} Mpx; "
                           + dpi_advice(best, f"a {2 * half:g} mm wide map",
                                        "a smaller --radius or --margin", MIN_DPI))
+    resources.require(f"a {n_px} x {n_px} px map", n_px * n_px * resources.DISK_MAP_BYTES_PER_PIXEL,
+                      "lower --dpi")
     centres = (np.arange(n_px) + 0.5) * p - n_px * p / 2  # symmetric about the disk centre
     xs = -centres if options.mirror else centres  # a disk is mirror-symmetric; kept for the record
     ys = centres[::-1]

@@ -27,6 +27,7 @@ import svgwrite
 from shapely.geometry import MultiPolygon, Polygon, box
 from svgwrite.extensions import Inkscape
 
+from maskgen import resources
 from maskgen.errors import FileFormatError
 from maskgen.layout import Layout
 from maskgen.render._mask import mask_layout
@@ -145,6 +146,7 @@ def svg_bytes(layout: Layout, options: RenderOptions, provenance: Mapping[str, A
 def _load(source: str | os.PathLike | bytes) -> tuple[bytes, str]:
     if isinstance(source, (bytes, bytearray)):
         return bytes(source), "SVG data"
+    resources.require_file_read(source, resources.READ_BYTES_PER_FILE_BYTE[".svg"], "reading")
     try:
         return Path(source).read_bytes(), os.fspath(source)
     except OSError as exc:

@@ -1,0 +1,298 @@
+"""Memory this process may use, and what a step will need, checked before it allocates.
+
+Every large allocation in maskgen (a PNG raster, a grey-scale map, a radial grid, a
+layout of thousands of cells, a relaxation mesh and its sparse factorisation) first
+estimates its peak resident memory from its inputs (pixels, samples, cells, teeth,
+vertices) and calls :func:`require`, which refuses -- a one-line
+:class:`~maskgen.errors.ResourceError` naming the estimate, the limit and the option
+that brings the estimate down -- above the memory budget:
+
+* the budget is ``--max-memory`` (``maskgen --max-memory 2G COMMAND ...``, or the
+  ``MASKGEN_MAX_MEMORY`` environment variable), set for a block of code with
+  :func:`memory_budget`;
+* by default it is a safe share of what this process may use (:func:`default_budget`):
+  half the physical RAM, 80 % of a cgroup (v2 ``memory.max``, v1
+  ``memory.limit_in_bytes``) limit, and 80 % of the address space left under
+  ``ulimit -v`` (``RLIMIT_AS``) or ``ulimit -d`` (``RLIMIT_DATA``), whichever is least.
+
+An estimate is the process's resident memory now plus what the step adds; the
+per-unit costs below were measured by ``bench/resources.py`` (its table, estimate
+against measured peak per command, is in ``bench/RESULTS.md``).  They are upper
+estimates: refusing a step that would have fitted is a nuisance, starting one that
+exhausts the machine is a failure.
+
+Files are checked too: :func:`require_disk_space` refuses an output larger than the
+free space of its folder before writing (``maskgen.fileio.atomic_write`` calls it).
+"""
+from __future__ import annotations
+
+import contextlib
+import contextvars
+import json
+import math
+import os
+import re
+import resource
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator
+
+from maskgen.errors import ResourceError
+
+MiB = 1 << 20
+GiB = 1 << 30
+#: Shares of each limit the default budget keeps (the rest is the system's, other
+#: programs', and the estimate's margin of error).
+RAM_SHARE = 0.5
+LIMIT_SHARE = 0.8
+#: Smallest budget accepted: an imported maskgen alone takes ~130 MiB.
+MIN_BUDGET = 256 * MiB
+#: Limits at or above this are "no limit" (cgroup v1 writes 2**63 - 4096).
+_UNLIMITED = 1 << 60
+
+# -- measured per-unit costs (bench/resources.py; bench/RESULTS.md "resources") ---------
+# Measured on top of the ~130 MiB an imported maskgen takes, rounded up by 10-25 %.
+#: Grey-scale disk map: float64 radius, grey and masks per pixel (33 B measured).
+DISK_MAP_BYTES_PER_PIXEL = 40.0
+#: Radial grid of a disk design: the chain, its inversion and report arrays (1000 B).
+DISK_BYTES_PER_SAMPLE = 1100.0
+#: An array cell's geometry, tips and report (6.9 kB).
+LAYOUT_BYTES_PER_CELL = 8000.0
+#: Relaxation per mesh vertex at 10,000 vertices (the energy's per-face arrays, the
+#: sparse Hessian and its factorisation, ~76 kB measured), growing as vertices**0.05
+#: more for the factorisation's fill-in.
+RELAX_BYTES_PER_VERTEX = 85_000.0
+RELAX_FILL_EXPONENT = 0.05
+#: Reading a mask file to check it, per byte of file: parse, rings, union, interface
+#: segments (measured 56x for SVG, 60x GDSII, 17x DXF).
+READ_BYTES_PER_FILE_BYTE = {".svg": 70.0, ".gds": 75.0, ".dxf": 25.0}
+#: Reading a calibration CSV, per byte of file (17-20x measured).
+CSV_BYTES_PER_FILE_BYTE = 25.0
+
+_budget: contextvars.ContextVar[tuple[int, str] | None] = contextvars.ContextVar(
+    "maskgen_memory_budget", default=None)
+
+
+@dataclass(frozen=True)
+class MemoryLimit:
+    """One limit on this process's memory: ``bytes`` and where it comes from."""
+
+    bytes: int
+    source: str
+
+
+def _read(path: str | Path) -> str | None:
+    try:
+        return Path(path).read_text().strip()
+    except OSError:
+        return None
+
+
+def _cgroup_limits(proc_cgroup: str = "/proc/self/cgroup",
+                   root: str = "/sys/fs/cgroup") -> list[MemoryLimit]:
+    """cgroup v2 ``memory.max`` and v1 ``memory.limit_in_bytes`` of this process's
+    cgroup and its ancestors (the smallest is what binds)."""
+    text = _read(proc_cgroup) or ""
+    out = []
+    for line in text.splitlines():
+        parts = line.split(":", 2)
+        if len(parts) != 3:
+            continue
+        _, controllers, path = parts
+        if controllers == "":  # v2 unified hierarchy
+            base, name, source = Path(root), "memory.max", "cgroup v2 memory.max"
+        elif "memory" in controllers.split(","):
+            base = Path(root) / "memory"
+            name, source = "memory.limit_in_bytes", "cgroup v1 memory.limit_in_bytes"
+        else:
+            continue
+        rel = Path(path.lstrip("/"))
+        # the cgroup's own folder and its ancestors; inside a container the folder is
+        # often mounted as the root itself
+        for folder in {base / rel, *(base / p for p in rel.parents)}:
+            raw = _read(folder / name)
+            if raw and raw != "max" and raw.isdigit() and int(raw) < _UNLIMITED:
+                out.append(MemoryLimit(int(raw), f"{source} ({folder / name})"))
+    return out
+
+
+def _status_bytes(field: str) -> int | None:
+    text = _read("/proc/self/status") or ""
+    match = re.search(rf"^{field}:\s+(\d+)\s+kB", text, re.MULTILINE)
+    return int(match.group(1)) * 1024 if match else None
+
+
+def resident_bytes() -> int:
+    """This process's resident memory now (``VmRSS``), bytes."""
+    rss = _status_bytes("VmRSS")
+    if rss is None:  # not Linux: the peak so far is the best we have
+        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    return rss
+
+
+def memory_limits() -> list[MemoryLimit]:
+    """Every limit on the memory this process may use that can be found.
+
+    Physical RAM; cgroup v2/v1 memory limits; ``RLIMIT_AS`` and ``RLIMIT_DATA`` soft
+    limits (``ulimit -v``, ``ulimit -d``), as the resident memory they leave room for:
+    the limit minus the address space already mapped plus what is resident now.
+    """
+    out = []
+    try:
+        ram = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+        if ram > 0:
+            out.append(MemoryLimit(int(ram), "physical RAM"))
+    except (ValueError, OSError, AttributeError):
+        pass
+    out.extend(_cgroup_limits())
+    mapped = _status_bytes("VmSize")
+    for name, flag in (("RLIMIT_AS", "ulimit -v"), ("RLIMIT_DATA", "ulimit -d")):
+        soft, _ = resource.getrlimit(getattr(resource, name))
+        if soft != resource.RLIM_INFINITY and soft < _UNLIMITED:
+            room = soft - (mapped or 0) + resident_bytes()
+            out.append(MemoryLimit(max(int(room), 0), f"{name} ({flag} {soft // 1024} kB)"))
+    return out
+
+
+def default_budget() -> tuple[int, str]:
+    """``(bytes, why)``: the safe share of the tightest limit (see the module notes)."""
+    best = None
+    for limit in memory_limits():
+        share = RAM_SHARE if limit.source == "physical RAM" else LIMIT_SHARE
+        value = int(share * limit.bytes)
+        if best is None or value < best[0]:
+            best = (value, f"{share:.0%} of the {format_bytes(limit.bytes)} {limit.source}")
+    return best if best is not None else (4 * GiB, "no limit found: 4 GiB")
+
+
+def parse_memory(text: str | int | float) -> int:
+    """``"4G"``, ``"512M"``, ``"1.5GiB"``, ``"800MB"`` or a number of bytes -> bytes.
+
+    k/M/G/T are powers of 1024 (as ``ulimit`` and ``free`` count).
+
+    Raises
+    ------
+    ResourceError
+        For anything else, a value that is not positive, or one below
+        :data:`MIN_BUDGET`.
+    """
+    raw = str(text).strip()
+    match = re.fullmatch(r"(\d+(?:\.\d*)?|\.\d+)\s*([kKmMgGtT]?)(?:i?[bB])?", raw)
+    if not match:
+        raise ResourceError(f"max_memory={raw!r} must be a size such as 512M, 4G or 1.5GiB "
+                            "(k, M, G, T: powers of 1024)")
+    value = float(match.group(1)) * 1024 ** " KMGT".index(match.group(2).upper() or " ")
+    if not math.isfinite(value) or value < MIN_BUDGET:
+        raise ResourceError(f"max_memory={raw!r} must be at least {format_bytes(MIN_BUDGET)} "
+                            "(an imported maskgen alone takes ~130 MiB)")
+    return int(value)
+
+
+def format_bytes(n: float) -> str:
+    """``1536 MiB -> "1.5 GiB"``."""
+    n = float(n)
+    for unit, size in (("TiB", 1 << 40), ("GiB", GiB), ("MiB", MiB), ("kiB", 1024)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n:.0f} B"
+
+
+@contextlib.contextmanager
+def memory_budget(max_memory: int | str | None, source: str = "--max-memory") -> Iterator[int]:
+    """Run a block with a memory budget (``None``: :func:`default_budget`)."""
+    if max_memory is None:
+        value, why = default_budget()
+    else:
+        value, why = parse_memory(max_memory), f"{source} {max_memory}"
+    token = _budget.set((value, why))
+    try:
+        yield value
+    finally:
+        _budget.reset(token)
+
+
+def budget() -> tuple[int, str]:
+    """The budget in force: ``(bytes, why)``."""
+    return _budget.get() or default_budget()
+
+
+def require(step: str, added_bytes: float, advice: str) -> int:
+    """Refuse ``step`` if the memory it adds would take the process over the budget.
+
+    Parameters
+    ----------
+    step : str
+        What is about to be allocated, in the user's terms ("a 30000 x 30000 px PNG").
+    added_bytes : float
+        Its estimated peak on top of what is resident now, bytes.
+    advice : str
+        The option that brings the estimate down ("lower --dpi").
+
+    Returns
+    -------
+    int
+        The estimated peak resident memory, bytes.
+
+    Raises
+    ------
+    ResourceError
+        ``"<step> needs about X of memory; the budget is Y (why): <advice>, or raise
+        --max-memory"``.
+    """
+    limit, why = budget()
+    peak = resident_bytes() + max(float(added_bytes), 0.0)
+    _log(step, added_bytes, peak, limit)
+    if not peak <= limit:
+        raise ResourceError(f"{step} needs about {format_bytes(peak)} of memory, over the "
+                            f"{format_bytes(limit)} budget ({why}); {advice}, or raise it with "
+                            "maskgen --max-memory SIZE COMMAND ...")
+    return int(peak)
+
+
+def require_disk_space(path: str | os.PathLike, size_bytes: int) -> None:
+    """Refuse writing ``size_bytes`` into ``path``'s folder when it has less free space.
+
+    Raises
+    ------
+    ResourceError
+        Naming the file, its size and the free space.
+    """
+    folder = Path(path).parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    try:
+        free = shutil.disk_usage(folder).free
+    except OSError:
+        return
+    if size_bytes > free:
+        raise ResourceError(f"{path} would take {format_bytes(size_bytes)} but {folder} has "
+                            f"{format_bytes(free)} free; nothing was written there")
+
+
+def _log(step: str, added: float, peak: float, limit: int) -> None:
+    """Append the estimate to ``$MASKGEN_RESOURCE_LOG`` (JSON lines) for
+    ``bench/resources.py``, which compares it with the measured peak."""
+    target = os.environ.get("MASKGEN_RESOURCE_LOG")
+    if not target:
+        return
+    with open(target, "a", encoding="utf-8") as fh:
+        fh.write(json.dumps({"step": step, "added_bytes": float(added), "estimate_bytes": float(peak),
+                             "budget_bytes": int(limit)}) + "\n")
+
+
+# -- estimates ---------------------------------------------------------------------------
+def relax_bytes(vertices: float) -> float:
+    """Memory a relaxation of a mesh with ``vertices`` adds, bytes."""
+    v = max(float(vertices), 1.0)
+    return RELAX_BYTES_PER_VERTEX * v * (v / 1e4) ** RELAX_FILL_EXPONENT
+
+
+def require_file_read(path: str | os.PathLike, per_byte: float, what: str) -> None:
+    """:func:`require` for reading ``path``, estimated at ``per_byte`` times its size."""
+    try:
+        size = os.path.getsize(path)
+    except OSError:
+        return
+    require(f"{what} {os.fspath(path)} ({format_bytes(size)})", size * per_byte,
+            "split the file")

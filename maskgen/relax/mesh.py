@@ -27,6 +27,7 @@ import numpy as np
 import shapely
 from shapely.geometry import MultiPolygon, Polygon
 
+from maskgen import resources
 from maskgen.errors import GeometryError
 from maskgen.layout import Layout, as_multipolygon
 from maskgen.relax._mesh_conform import conform, improve, smooth, triangle_angles_deg
@@ -164,7 +165,10 @@ def mesh_polygon(sheet: Polygon, *, constraints: Sequence = (),
                              points=points_in, point_size=min(refine_size, size),
                              point_radius=refine_radius, line_size=min(interface_size, size),
                              resolution=resolution)
-    _too_many(estimate_vertices(sheet, size_of, boundary_length), max_vertices, size, diameter)
+    expected = estimate_vertices(sheet, size_of, boundary_length)
+    _too_many(expected, max_vertices, size, diameter)
+    resources.require(f"relaxing a mesh of about {expected:,.0f} vertices (size {size:g} mm)",
+                      resources.relax_bytes(expected), "use a larger --mesh-size or --quality draft")
 
     fixed, subsegments = resample_edges(vertices, edges, size_of, size_of.minimum)
     is_input = np.arange(len(fixed)) < len(vertices)

@@ -25,9 +25,9 @@ import numpy as np
 from maskgen.calibration.sources import LoadedCalibration, load_calibration
 from maskgen.disk import registry
 from maskgen.disk.inverse import Design, design
-from maskgen.errors import DesignError, TemplateError
+from maskgen.errors import DesignError, RenderError, TemplateError
 from maskgen.params import Param, canonical, table
-from maskgen.render.grey import LAMBDA_SLACK, Dither, GreyOptions
+from maskgen.render.grey import LAMBDA_SLACK, MAX_SAMPLES, Dither, GreyOptions
 
 #: Raster options of a grey-scale map; ``margin`` and ``samples`` are the template and
 #: CLI names of GreyOptions' ``margin_mm`` and ``radial_samples``.
@@ -39,7 +39,7 @@ DISK_OUTPUT_PARAMS: dict[str, Param] = table((
     Param("margin", float, 1.0, unit="mm", low=0, high=1000, keyword="margin_mm",
           help="Unlit border, mm."),
     Param("mirror", bool, False, flag="--mirror/--no-mirror", help="Mirror left-right."),
-    Param("samples", int, 4097, low=17, high=10_000_000, keyword="radial_samples",
+    Param("samples", int, 4097, low=17, high=MAX_SAMPLES, keyword="radial_samples",
           help="Radial grid points the chain is evaluated on (accuracy knob)."),
 ))
 #: Every key of a disk design, with its default (templates: pattern = "disk").
@@ -49,7 +49,8 @@ DISK_KEYS = registry.defaults()
 def grey_options(values: Mapping[str, Any]) -> GreyOptions:
     """GreyOptions from output values (``None`` = default)."""
     given = canonical(DISK_OUTPUT_PARAMS, values, owner="a disk's output")
-    v = {p.name: p.default for p in DISK_OUTPUT_PARAMS.values()} | given
+    v = {p.name: p.default for p in DISK_OUTPUT_PARAMS.values()} | {
+        k: DISK_OUTPUT_PARAMS[k].check(x, error=RenderError) for k, x in given.items()}
     return GreyOptions(dpi=float(v["dpi"]), bits=int(v["bits"]), dither=Dither(v["dither"]),
                        margin_mm=float(v["margin"]), mirror=bool(v["mirror"]),
                        radial_samples=int(v["samples"]))
@@ -94,7 +95,10 @@ def make_design(values: Mapping[str, Any], calibration=None):
     lam_lo, lam_hi = calibration.lambda_range
     d = design(target, v["radius"], nu=v["nu"], hole=v["hole"] or None,
                inner_lambda=v["inner_lambda"], lam_min=lam_lo, clip=bool(v["clip"]))
-    return d, check_delivery(d, (lam_lo, lam_hi), bool(v["clip"])), (lam_lo, lam_hi)
+    # what the calibration itself must say (a non-monotone curve accepted with
+    # --allow-non-monotone) goes with every design made from it
+    warnings = check_delivery(d, (lam_lo, lam_hi), bool(v["clip"])) + list(calibration.warnings)
+    return d, warnings, (lam_lo, lam_hi)
 
 
 @dataclass(frozen=True, eq=False)

@@ -70,3 +70,18 @@ def test_non_monotone_calibrations_are_refused_or_carry_a_warning(run):
     res = run("calibrate", "material", "m.csv", "--out", "cal.json", "--allow-non-monotone")
     assert res.exit_code == 0 and "warning: non-monotone calibration accepted" in res.stdout
     assert "non-monotone" in Path("cal.json").read_text()
+
+
+def test_a_design_repeats_its_calibrations_warning(run):
+    import json
+
+    Path("m.csv").write_text("intensity_mw_cm2,lambda_par\n0,0.99\n20,0.6\n40,0.95\n60,0.5\n"
+                             "80,0.9\n100,0.5\n")
+    assert run("calibrate", "material", "m.csv", "--out", "cal.json",
+               "--allow-non-monotone").exit_code == 0
+    res = run("disk", "sphere", "--radius", 5, "--curvature-radius", 12, "--calibration",
+              "cal.json", "--dpi", 100, "--out", "d.png", "--report")
+    assert res.exit_code == 0, res.output
+    assert "warning: non-monotone calibration accepted" in res.stdout
+    report = json.loads(Path("d.json").read_text())
+    assert any(w.startswith("non-monotone calibration accepted") for w in report["warnings"])

@@ -113,7 +113,7 @@ def _smoothed(seed: np.ndarray, reference: np.ndarray) -> np.ndarray:
 
 
 def disk_scene(design, *, thickness: float, element_size: float,
-               lambda_at: Callable | None = None, quadrature: str = "centroid") -> Scene:
+               lambda_at: Callable | None = None, quadrature: str = "edges") -> Scene:
     """Grey-scale disk: graded disk/annulus mesh, azimuthal metric, forward-shape seed."""
     length = design.radius
     t = _check_thickness(thickness, length)

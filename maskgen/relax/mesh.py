@@ -31,6 +31,7 @@ from maskgen import resources
 from maskgen.errors import GeometryError
 from maskgen.layout import Layout, as_multipolygon
 from maskgen.relax._mesh_conform import conform, improve, smooth, triangle_angles_deg
+from maskgen.relax._mesh_refine import subdivide
 from maskgen.relax._mesh_pslg import (feature_sizes, gather_segments, narrow_gaps,
                                       node_segments, resample_edges)
 from maskgen.relax._mesh_sizing import SQRT3_2, SizeFunction, estimate_vertices, interior_points
@@ -75,7 +76,7 @@ def mesh_polygon(sheet: Polygon, *, constraints: Sequence = (),
                  refine_points: np.ndarray | Sequence = (), refine_size: float | None = None,
                  refine_radius: float | None = None, interface_size: float | None = None,
                  grading: float = 0.3, smooth_iterations: int = 8, seed: int = 0,
-                 max_vertices: int = MAX_VERTICES) -> Mesh:
+                 max_vertices: int = MAX_VERTICES, subdivisions: int = 0) -> Mesh:
     """Conforming, graded triangulation of a polygonal sheet (holes allowed).
 
     Parameters
@@ -109,6 +110,9 @@ def mesh_polygon(sheet: Polygon, *, constraints: Sequence = (),
         Seeds the tiny jitter of the interior lattice (results are reproducible).
     max_vertices : int
         Refuse meshes estimated to need more vertices than this.
+    subdivisions : int
+        Times the caller will :func:`subdivide` the result (each multiplies the
+        vertices by about 4): the memory check is made for the refined mesh.
 
     Returns
     -------
@@ -165,8 +169,8 @@ def mesh_polygon(sheet: Polygon, *, constraints: Sequence = (),
                              points=points_in, point_size=min(refine_size, size),
                              point_radius=refine_radius, line_size=min(interface_size, size),
                              resolution=resolution)
-    expected = estimate_vertices(sheet, size_of, boundary_length)
-    _too_many(expected, max_vertices, size, diameter)
+    expected = estimate_vertices(sheet, size_of, boundary_length) * 4 ** subdivisions
+    _too_many(expected, max_vertices, size / 2 ** subdivisions, diameter)
     resources.require(f"relaxing a mesh of about {expected:,.0f} vertices (size {size:g} mm)",
                       resources.relax_bytes(expected), "use a larger --mesh-size or --quality draft")
 
@@ -227,7 +231,7 @@ def mesh_layout(layout: Layout, *, size: float, refine_tips: bool = True,
                 tip_size: float | None = None, tip_radius: float | None = None,
                 interface_size: float | None = None, grading: float = 0.3,
                 smooth_iterations: int = 8, seed: int = 0,
-                max_vertices: int = MAX_VERTICES) -> Mesh:
+                max_vertices: int = MAX_VERTICES, levels: int = 0) -> Mesh:
     """Mesh an on/off layout: edges along every lit/dark interface, lit faces labelled 1.
 
     Parameters
@@ -246,6 +250,11 @@ def mesh_layout(layout: Layout, *, size: float, refine_tips: bool = True,
         Target edge length along interfaces, mm (default ``size / 2``).
     grading, smooth_iterations, seed, max_vertices
         As in :func:`mesh_polygon`.
+    levels : int
+        Nesting (see :func:`_nested`): the layout is meshed at ``2**levels`` times
+        every size and subdivided ``levels`` times, so ``mesh.coarse`` exists.  Off by
+        default: the refinement at small features (teeth, narrow gaps) does not scale
+        with ``size``, so a nested mesh has up to 4x the vertices there.
 
     Returns
     -------
@@ -257,12 +266,35 @@ def mesh_layout(layout: Layout, *, size: float, refine_tips: bool = True,
     size = _length("size", size)
     tips = np.array([[t.x_mm, t.y_mm] for t in layout.tips]) if refine_tips and layout.tips \
         else np.zeros((0, 2))
-    return mesh_polygon(
-        layout.sheet, lit=layout.lit, size=size, refine_points=tips,
-        refine_size=size / 4 if tip_size is None else tip_size, refine_radius=tip_radius,
-        interface_size=size / 2 if interface_size is None else interface_size,
-        grading=grading, smooth_iterations=smooth_iterations, seed=seed,
-        max_vertices=max_vertices)
+    scale = _nested(levels, layout.sheet.area, size, max_vertices, layout.sheet.bounds)
+    tip_size = size / 4 if tip_size is None else _length("tip_size", tip_size)
+    interface_size = size / 2 if interface_size is None else _length("interface_size",
+                                                                     interface_size)
+    mesh = mesh_polygon(
+        layout.sheet, lit=layout.lit, size=size * scale, refine_points=tips,
+        refine_size=tip_size * scale, refine_radius=tip_radius,
+        interface_size=interface_size * scale, grading=grading,
+        smooth_iterations=smooth_iterations, seed=seed,
+        max_vertices=max_vertices, subdivisions=levels)
+    for _ in range(levels):
+        mesh = subdivide(mesh)
+    return mesh
+
+
+def _nested(levels: int, area: float, size: float, max_vertices: int, bounds) -> int:
+    """Check ``levels`` and the refined mesh's size; the coarse mesh's size factor.
+
+    A nested mesh is built at ``2**levels`` times the requested sizes and subdivided
+    (:func:`subdivide`) ``levels`` times: the same elements as meshing directly (the
+    children are similar to their parent, grading and interfaces kept), a quarter of
+    the mesher's work per level, and a coarse mesh whose vertices are the fine one's
+    first -- what the error estimate compares against.
+    """
+    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or not 0 <= levels <= 4:
+        raise GeometryError(f"levels={levels!r} must be an integer in [0, 4]")
+    x0, y0, x1, y1 = bounds
+    _too_many(area / (SQRT3_2 * size ** 2), max_vertices, size, max(x1 - x0, y1 - y0))
+    return 2 ** int(levels)
 
 
 def disk_polygon(radius: float, *, hole: float = 0.0, size: float) -> Polygon:
@@ -291,7 +323,7 @@ def disk_polygon(radius: float, *, hole: float = 0.0, size: float) -> Polygon:
 def mesh_disk(radius: float, *, hole: float = 0.0, size: float,
               center_size: float | None = None, grading: float = 0.3,
               smooth_iterations: int = 8, seed: int = 0,
-              max_vertices: int = MAX_VERTICES) -> Mesh:
+              max_vertices: int = MAX_VERTICES, levels: int = 1) -> Mesh:
     """Mesh a disk of ``radius`` mm centred at the origin, or an annulus (``hole`` > 0).
 
     Parameters
@@ -304,19 +336,30 @@ def mesh_disk(radius: float, *, hole: float = 0.0, size: float,
         Refine to this edge length at the centre (a cone apex), mm; disks only.
     grading, smooth_iterations, seed, max_vertices
         As in :func:`mesh_polygon`.
+    levels : int
+        Nesting, as in :func:`mesh_layout`: the rim chords' midpoints are put on the
+        circles at each subdivision.
 
     Returns
     -------
     Mesh
         ``region`` is 0 everywhere.  Rim vertices lie on the true circles, so the mesh
-        area is that of :func:`disk_polygon` (slightly below ``pi (R^2 - hole^2)``).
+        area is that of :func:`disk_polygon` with ``2**levels`` times the rim vertices
+        of the coarse mesh (slightly below ``pi (R^2 - hole^2)``).
     """
-    sheet = disk_polygon(radius, hole=hole, size=size)
+    size = _length("size", size)
     if center_size is not None and hole > 0:
         raise GeometryError(f"center_size={center_size!r} refines the centre of a disk; "
                             f"an annulus (hole={hole!r} mm) has none")
+    area = math.pi * (_length("radius", radius) ** 2 - _length("hole", hole, allow_zero=True) ** 2)
+    scale = _nested(levels, area, size, max_vertices, (-radius, -radius, radius, radius))
+    sheet = disk_polygon(radius, hole=hole, size=size * scale)
     refine = np.zeros((1 if center_size is not None else 0, 2))
-    return mesh_polygon(sheet, size=size, refine_points=refine,
-                        refine_size=center_size, grading=grading,
-                        smooth_iterations=smooth_iterations, seed=seed,
-                        max_vertices=max_vertices)
+    mesh = mesh_polygon(sheet, size=size * scale, refine_points=refine,
+                        refine_size=None if center_size is None else center_size * scale,
+                        grading=grading, smooth_iterations=smooth_iterations, seed=seed,
+                        max_vertices=max_vertices, subdivisions=levels)
+    circles = (float(radius),) + ((float(hole),) if hole > 0 else ())
+    for _ in range(levels):
+        mesh = subdivide(mesh, circles=circles)
+    return mesh

@@ -13,6 +13,16 @@ A flat patch whose director makes angle ``phi`` with the x axis and which stretc
   along circles about the origin, ``phi = atan2(y, x) + pi/2``, and ``lam_par`` is a
   function of the reference radius R.
 
+A smoothly varying metric is given to each face through the target lengths of its
+three edges (``Quadrature.EDGES``, the default for disks): every edge's length is its
+length in the target metric, integrated along the reference edge, so the two faces of
+an edge agree on it and the piecewise-flat target is compatible wherever the smooth
+one is (a Regge metric, docs/physics.md §5.2).  Sampling the metric once per face
+(``CENTROID``, ``THREE_POINT``) gives neighbouring faces lengths of a shared edge that
+differ at first order in the element size; the relaxed shape then carries that
+first-order stretching error (measured: 4.1 % of the radius off the designed sphere
+cap at 256 vertices, against 0.4 % with edge lengths).
+
 Thickness is a scalar or one value per face, mm.
 """
 from __future__ import annotations
@@ -30,13 +40,22 @@ from maskgen.relax.types import Mesh, MetricField
 
 #: Barycentric coordinates of the 3-point rule (Strang & Fix), exact for quadratics.
 _THREE_POINT = np.array([[2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6], [1 / 6, 1 / 6, 2 / 3]])
+#: 3-point Gauss-Legendre rule on [0, 1] (exact for quintics): positions and weights.
+_GAUSS_S = 0.5 + 0.5 * np.array([-math.sqrt(0.6), 0.0, math.sqrt(0.6)])
+_GAUSS_W = np.array([5.0, 8.0, 5.0]) / 18.0
 
 
 class Quadrature(str, Enum):
-    """Where ``lam_par(R)`` is sampled on each face."""
+    """How a smoothly varying target metric is given to each face.
+
+    ``EDGES``: from the target lengths of the face's three edges (compatible across
+    edges, second-order accurate); ``CENTROID`` / ``THREE_POINT``: ``lam_par``
+    sampled at the centroid, or averaged over the 3-point rule.
+    """
 
     CENTROID = "centroid"
     THREE_POINT = "3-point"
+    EDGES = "edges"
 
 
 def director_metric(phi: np.ndarray, lam_par: np.ndarray, lam_perp: np.ndarray) -> np.ndarray:
@@ -84,6 +103,68 @@ def face_thickness(thickness: float | np.ndarray, n_faces: int) -> np.ndarray:
             f"thickness[{k}]={float(t[k])!r} must be a finite length in mm > 0 "
             f"({int(bad.sum())} bad face value(s))")
     return t.copy()
+
+
+def edge_lengths_metric(points: np.ndarray, faces: np.ndarray,
+                        metric_at: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """Per-face Cartesian metric ``(F, 2, 2)`` from the target lengths of its edges.
+
+    Each edge ``p -> q`` of the reference mesh gets the length of the straight
+    reference segment in the target metric ``g``,
+    ``l = integral_0^1 sqrt(e^T g(p + s e) e) ds`` with ``e = q - p`` (3-point
+    Gauss-Legendre), computed once per edge so that both of its faces see the very
+    same value; the face's metric is the one flat metric with those three lengths::
+
+        abar_e = [[l01^2, (l01^2 + l02^2 - l12^2) / 2],      abar = E^-T abar_e E^-1,
+                  [  .  ,  l02^2                     ]]       E = [p1 - p0, p2 - p0]
+
+    Parameters
+    ----------
+    points : (N, 2) float64
+        Reference vertices, mm.
+    faces : (F, 3) int64
+        Counter-clockwise faces.
+    metric_at : callable
+        ``xy (..., 2) mm -> (..., 2, 2)``, the target metric at reference points.
+
+    Returns
+    -------
+    (F, 2, 2) float64
+        NaN on a face whose three lengths violate the triangle inequality (a metric
+        varying too fast for the element size).
+    """
+    n = len(points)
+    a = faces.ravel()
+    b = faces[:, [1, 2, 0]].ravel()                      # face edges 01, 12, 20
+    key = np.minimum(a, b) * n + np.maximum(a, b)
+    unique, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    p, q = points[a[first]], points[b[first]]
+    e = q - p
+    xy = p[:, None, :] + _GAUSS_S[None, :, None] * e[:, None, :]       # (E, 3, 2)
+    g = metric_at(xy)                                                  # (E, 3, 2, 2)
+    length = np.sqrt(np.einsum("ea,eqab,eb->eq", e, g, e)) @ _GAUSS_W
+    l2 = (length ** 2)[inverse].reshape(-1, 3)
+    l01, l12, l20 = l2[:, 0], l2[:, 1], l2[:, 2]
+    abar_e = np.empty((len(faces), 2, 2))
+    abar_e[:, 0, 0], abar_e[:, 1, 1] = l01, l20
+    abar_e[:, 0, 1] = abar_e[:, 1, 0] = 0.5 * (l01 + l20 - l12)
+    corners = points[faces]
+    basis = np.stack([corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]], axis=-1)
+    inv = np.linalg.inv(basis)
+    abar = np.einsum("fba,fbc,fcd->fad", inv, abar_e, inv)
+    det = abar_e[:, 0, 0] * abar_e[:, 1, 1] - abar_e[:, 0, 1] ** 2
+    abar[~(det > 0)] = np.nan
+    return abar
+
+
+def _boundary_vertices(faces: np.ndarray, n: int) -> np.ndarray:
+    """Boolean ``(N,)``: vertices on an edge of one face only."""
+    a, b = faces.ravel(), faces[:, [1, 2, 0]].ravel()
+    key = np.minimum(a, b) * n + np.maximum(a, b)
+    unique, count = np.unique(key, return_counts=True)
+    on = np.zeros(n, bool)
+    on[unique[count == 1] // n] = on[unique[count == 1] % n] = True
+    return on
 
 
 def _check_mesh(mesh: object) -> Mesh:
@@ -159,18 +240,26 @@ def _evaluate(lam_par_of_R: Callable, radius: np.ndarray) -> np.ndarray:
 
 def azimuthal_metric(mesh: Mesh, lam_par_of_R: Callable[[np.ndarray], np.ndarray],
                      nu: float, thickness: float | np.ndarray, *,
-                     quadrature: Quadrature | str = Quadrature.CENTROID) -> MetricField:
+                     quadrature: Quadrature | str = Quadrature.EDGES) -> MetricField:
     """Target metric of a grey-scale azimuthal design (docs/physics.md §4).
 
-    ``a_bar = Q(phi) diag(lam^2, lam^(-2 nu)) Q(phi)^T`` with ``phi`` the polar angle of
-    the face centroid plus pi/2 (director along the circle), and ``lam`` the stretch
-    at the face's reference radius::
+    ``a_bar(x) = Q(phi) diag(lam^2, lam^(-2 nu)) Q(phi)^T`` with ``phi`` the polar angle
+    of ``x`` plus pi/2 (director along the circle) and ``lam = lam_par(|x|)``, given to
+    each face as::
 
-        quadrature="centroid":  lam = lam_par(|centroid|)
-        quadrature="3-point":   lam = mean of lam_par(|x_q|) over the 3-point rule
-                                (points at barycentric (2/3, 1/6, 1/6) and permutations)
+        quadrature="edges":     the flat metric with the target lengths of the face's
+                                three edges (see :func:`edge_lengths_metric`);
+                                neighbouring faces agree on every edge
+        quadrature="centroid":  a_bar at the centroid
+        quadrature="3-point":   a_bar at the centroid with lam the mean of
+                                lam_par(|x_q|) over the 3-point rule (barycentric
+                                (2/3, 1/6, 1/6) and permutations)
 
-    The 3-point rule follows a steep ``lam_par(R)`` better at 3x the calls.
+    ``edges`` is second-order accurate and compatible (the relaxed shape converges
+    at second order); the per-face samples leave a first-order mismatch between
+    neighbouring faces and are kept for comparison.  A face on which the edge lengths
+    fail the triangle inequality (only where ``lam_par`` varies by tens of percent
+    across one element) falls back to its centroid sample.
 
     Parameters
     ----------
@@ -183,7 +272,7 @@ def azimuthal_metric(mesh: Mesh, lam_par_of_R: Callable[[np.ndarray], np.ndarray
         Exponent of the perpendicular stretch, ``lam_perp = lam_par**(-nu)`` (>= 0).
     thickness : float or (F,) array_like
         Sheet thickness, mm (> 0, finite).
-    quadrature : {"centroid", "3-point"}
+    quadrature : {"edges", "centroid", "3-point"}
 
     Returns
     -------
@@ -203,15 +292,33 @@ def azimuthal_metric(mesh: Mesh, lam_par_of_R: Callable[[np.ndarray], np.ndarray
     try:
         rule = Quadrature(quadrature)
     except ValueError:
-        raise GeometryError(f"quadrature={quadrature!r} must be 'centroid' or '3-point'") from None
+        raise GeometryError(f"quadrature={quadrature!r} must be 'edges', 'centroid' or "
+                            "'3-point'") from None
     t = face_thickness(thickness, mesh.n_faces)
     corners = mesh.points[mesh.faces]                       # (F, 3, 2)
     centroids = corners.mean(axis=1)
-    if rule is Quadrature.CENTROID:
-        lam = _evaluate(lam_par_of_R, np.linalg.norm(centroids, axis=1))
-    else:
+
+    # Chords of a hole's rim dip inside the hole: radii are kept within the rims'.
+    radii = np.hypot(mesh.points[:, 0], mesh.points[:, 1])
+    rims = radii[_boundary_vertices(mesh.faces, mesh.n_vertices)]
+    r_max = float(radii.max())
+    r_min = float(rims.min()) if rims.min() < (1 - 1e-6) * rims.max() else 0.0
+
+    def metric_at(xy: np.ndarray, lam: np.ndarray | None = None) -> np.ndarray:
+        if lam is None:
+            r = np.clip(np.hypot(xy[..., 0], xy[..., 1]).ravel(), r_min, r_max)
+            lam = _evaluate(lam_par_of_R, r).reshape(xy.shape[:-1])
+        phi = np.arctan2(xy[..., 1], xy[..., 0]) + math.pi / 2
+        return director_metric(phi, lam, np.exp(-float(nu) * np.log(lam)))
+
+    if rule is Quadrature.THREE_POINT:
         q = np.einsum("qk,fkd->fqd", _THREE_POINT, corners)  # (F, 3, 2)
-        lam = _evaluate(lam_par_of_R, np.linalg.norm(q, axis=2).ravel()).reshape(-1, 3).mean(axis=1)
-    phi = np.arctan2(centroids[:, 1], centroids[:, 0]) + math.pi / 2
-    lam_perp = np.exp(-float(nu) * np.log(lam))
-    return MetricField(abar=director_metric(phi, lam, lam_perp), thickness=t)
+        r = np.clip(np.linalg.norm(q, axis=2).ravel(), r_min, r_max)
+        lam = _evaluate(lam_par_of_R, r).reshape(-1, 3).mean(axis=1)
+        return MetricField(abar=metric_at(centroids, lam), thickness=t)
+    abar = metric_at(centroids)
+    if rule is Quadrature.EDGES:
+        edges = edge_lengths_metric(mesh.points, mesh.faces, metric_at)
+        ok = np.isfinite(edges[:, 0, 0])
+        abar[ok] = edges[ok]
+    return MetricField(abar=abar, thickness=t)

@@ -25,12 +25,17 @@ class Mesh:
         Per-face label: 1 lit, 0 dark (on/off designs); 0 everywhere otherwise.
     min_angle_deg : float
         Smallest triangle angle, deg (the mesher's reported quality).
+    coarse : Mesh or None
+        The mesh this one subdivides (:func:`maskgen.relax.mesh.subdivide`): its
+        vertices are this mesh's first ``coarse.n_vertices``, so a solution on it can
+        be compared with one on this mesh vertex by vertex (the error estimate).
     """
 
     points: np.ndarray
     faces: np.ndarray
     region: np.ndarray = field(default=None)  # type: ignore[assignment]
     min_angle_deg: float = float("nan")
+    coarse: "Mesh | None" = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         pts = np.ascontiguousarray(self.points, dtype=np.float64)
@@ -45,6 +50,10 @@ class Mesh:
                   else np.ascontiguousarray(self.region, dtype=np.int64))
         if region.shape != (len(faces),):
             raise GeometryError(f"region must be (F,) = ({len(faces)},); got {region.shape}")
+        if self.coarse is not None and not (
+                isinstance(self.coarse, Mesh) and self.coarse.n_vertices <= len(pts)
+                and np.array_equal(self.coarse.points, pts[:self.coarse.n_vertices])):
+            raise GeometryError("coarse mesh must be a Mesh whose vertices are this mesh's first ones")
         object.__setattr__(self, "points", pts)
         object.__setattr__(self, "faces", faces)
         object.__setattr__(self, "region", region)

@@ -216,10 +216,19 @@ def test_interfaces_are_refined_when_asked():
 
 
 # -- disks, annuli, holes, constraints ---------------------------------------------------------
+def _ngon_area(mesh: Mesh, radius: float) -> float:
+    """Area of the regular polygon of the mesh's rim vertices on the circle ``radius``."""
+    n = int(np.sum(np.isclose(np.hypot(*mesh.points.T), radius, rtol=1e-12)))
+    return 0.5 * n * radius ** 2 * math.sin(2 * math.pi / n)
+
+
 def test_disk_and_tiny_disk():
     for size in (1.0, 10 / 3):
         mesh = mesh_disk(10.0, size=size)
-        assert_valid(mesh, disk_polygon(10.0, size=size).area)
+        assert_valid(mesh, _ngon_area(mesh, 10.0))
+        direct = mesh_disk(10.0, size=size, levels=0)
+        assert_valid(direct, disk_polygon(10.0, size=size).area)
+        assert 0.7 < mesh.n_vertices / direct.n_vertices < 1.4
         assert euler_characteristic(mesh) == 1
         assert mesh.min_angle_deg >= ANGLE_FLOOR_DEG
     refined = mesh_disk(10.0, size=1.0, center_size=0.1)
@@ -229,11 +238,11 @@ def test_disk_and_tiny_disk():
 
 def test_annulus_hole_is_respected():
     mesh = mesh_disk(10.0, hole=3.0, size=0.8)
-    sheet = disk_polygon(10.0, hole=3.0, size=0.8)
-    assert_valid(mesh, sheet.area)
+    assert_valid(mesh, _ngon_area(mesh, 10.0) - _ngon_area(mesh, 3.0))
     assert euler_characteristic(mesh) == 0          # one hole
     r_centroid = np.hypot(*mesh.centroids().T)
-    assert r_centroid.min() > 3.0 * math.cos(math.pi / len(sheet.interiors[0].coords))
+    n_hole = int(np.sum(np.isclose(np.hypot(*mesh.points.T), 3.0, rtol=1e-12)))
+    assert r_centroid.min() > 3.0 * math.cos(math.pi / n_hole)
     r = np.hypot(*mesh.points.T)
     assert r.min() == pytest.approx(3.0, rel=1e-12) and r.max() == pytest.approx(10.0, rel=1e-12)
     assert mesh.min_angle_deg >= ANGLE_FLOOR_DEG
@@ -311,3 +320,35 @@ def test_other_entry_points_validate():
         mesh_layout(cone(), size=0.01)
     mesh = mesh_layout(cone(), size=2.0)  # and a valid call goes through
     assert 0 < mesh.n_vertices <= MAX_VERTICES and mesh.n_faces > 0
+
+
+# -- nested meshes (subdivision) ---------------------------------------------------------------
+def test_subdivision_keeps_coarse_vertices_angles_and_interfaces():
+    from maskgen.relax.mesh import subdivide
+
+    layout = cone(lam_par=0.8, size=20)
+    coarse = mesh_layout(layout, size=4.0)
+    fine = subdivide(coarse)
+    assert fine.coarse is coarse and fine.n_faces == 4 * coarse.n_faces
+    np.testing.assert_array_equal(fine.points[:coarse.n_vertices], coarse.points)
+    assert_valid(fine, layout.sheet.area)
+    assert fine.min_angle_deg == pytest.approx(coarse.min_angle_deg, rel=1e-9)
+    assert euler_characteristic(fine) == 1
+    lit = fine.face_areas()[fine.region == 1].sum()
+    assert lit == pytest.approx(layout.lit.area, rel=1e-9)      # labels inherited exactly
+    nested = mesh_layout(layout, size=2.0, levels=1)
+    assert nested.coarse is not None and nested.coarse.n_vertices < nested.n_vertices / 3
+    with pytest.raises(GeometryError, match="levels=5 must be an integer in"):
+        mesh_layout(layout, size=2.0, levels=5)
+
+
+def test_nested_disk_rim_stays_on_the_circles():
+    mesh = mesh_disk(10.0, hole=3.0, size=1.0, levels=2)
+    r = np.hypot(*mesh.points.T)
+    rim = np.isclose(r, 10.0, rtol=1e-12) | np.isclose(r, 3.0, rtol=1e-12)
+    boundary = np.zeros(mesh.n_vertices, bool)
+    e = np.sort(np.concatenate([mesh.faces[:, [0, 1]], mesh.faces[:, [1, 2]], mesh.faces[:, [2, 0]]]), axis=1)
+    edges, count = np.unique(e, axis=0, return_counts=True)
+    boundary[edges[count == 1].ravel()] = True
+    np.testing.assert_array_equal(boundary, rim)
+    assert mesh.coarse.coarse is not None and mesh.coarse.coarse.coarse is None

@@ -124,7 +124,7 @@ def _tangent(points: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("nu", [0.5, 2.0, 0.0])
 def test_uniform_azimuthal_metric_is_along_the_circles(disk, nu):
-    field = azimuthal_metric(disk, lambda R: np.full_like(R, 0.8), nu, 1.0)
+    field = azimuthal_metric(disk, lambda R: np.full_like(R, 0.8), nu, 1.0, quadrature="centroid")
     tangent = _tangent(disk.centroids())
     along = np.einsum("fi,fij,fj->f", tangent, field.abar, tangent)
     radial = np.column_stack([tangent[:, 1], -tangent[:, 0]])
@@ -139,7 +139,7 @@ def test_uniform_azimuthal_metric_is_along_the_circles(disk, nu):
 
 def test_azimuthal_lambda_sampled_at_the_centroid_radius(disk):
     profile = lambda R: 0.95 - 0.2 * (R / 10.0) ** 2
-    field = azimuthal_metric(disk, profile, 0.5, 1.0)
+    field = azimuthal_metric(disk, profile, 0.5, 1.0, quadrature="centroid")
     tangent = _tangent(disk.centroids())
     lam = np.sqrt(np.einsum("fi,fij,fj->f", tangent, field.abar, tangent))
     np.testing.assert_allclose(lam, profile(np.hypot(*disk.centroids().T)), rtol=1e-12)
@@ -166,7 +166,7 @@ def test_three_point_rule_is_closer_to_the_face_average(disk):
 
 def test_azimuthal_accepts_scalar_only_callables_and_per_face_thickness(disk):
     t = np.full(disk.n_faces, 0.05)
-    field = azimuthal_metric(disk, lambda R: 0.9 - 0.01 * math.sqrt(R), 0.5, t)
+    field = azimuthal_metric(disk, lambda R: 0.9 - 0.01 * math.sqrt(R), 0.5, t, quadrature="centroid")
     tangent = _tangent(disk.centroids())
     lam = np.sqrt(np.einsum("fi,fij,fj->f", tangent, field.abar, tangent))
     np.testing.assert_allclose(lam, 0.9 - 0.01 * np.sqrt(np.hypot(*disk.centroids().T)))
@@ -177,6 +177,68 @@ def test_annulus_metric():
     mesh = mesh_disk(10.0, hole=4.0, size=1.5)
     field = azimuthal_metric(mesh, lambda R: 4.0 / R, 0.5, 0.5, quadrature="3-point")
     assert np.all(np.isfinite(field.abar))
+
+
+def _edge_lengths2(mesh, abar):
+    """Squared target length of each face's edges 01, 12, 20 as that face sees it."""
+    p = mesh.points[mesh.faces]
+    e = p[:, [1, 2, 0]] - p
+    return np.einsum("fka,fab,fkb->fk", e, abar, e)
+
+
+def test_edge_metric_faces_agree_on_every_shared_edge(disk):
+    profile = lambda R: 0.95 - 0.25 * (R / 10.0) ** 2
+    for rule, agree in (("edges", True), ("centroid", False)):
+        l2 = _edge_lengths2(disk, azimuthal_metric(disk, profile, 0.5, 1.0, quadrature=rule).abar)
+        f = disk.faces
+        a, b = f.ravel(), f[:, [1, 2, 0]].ravel()
+        key = np.minimum(a, b) * disk.n_vertices + np.maximum(a, b)
+        order = np.argsort(key, kind="stable")
+        k, v = key[order], l2.ravel()[order]
+        pair = np.flatnonzero(k[1:] == k[:-1])
+        mismatch = np.abs(v[pair + 1] / v[pair] - 1).max()
+        assert (mismatch < 1e-13) == agree, (rule, mismatch)
+
+
+def test_edge_metric_uniform_stretch_is_the_exact_length_along_the_director():
+    # lam uniform: a chord of a circle about the centre has target length
+    # integral of |Q diag(lam, lam^-nu) Q^T e|, which the 3-point rule gets to 1e-6 here
+    mesh = mesh_disk(10.0, size=1.5)
+    field = azimuthal_metric(mesh, lambda R: np.full_like(R, 0.8), 0.5, 1.0)
+    rim = np.flatnonzero(np.isclose(np.hypot(*mesh.points.T), 10.0))
+    face = [i for i, f in enumerate(mesh.faces) if np.isin(f, rim).sum() == 2][0]
+    a, b = [v for v in mesh.faces[face] if v in rim]
+    s = np.linspace(0, 1, 20001)
+    xy = mesh.points[a] + s[:, None] * (mesh.points[b] - mesh.points[a])
+    e = mesh.points[b] - mesh.points[a]
+    phi = np.arctan2(xy[:, 1], xy[:, 0]) + np.pi / 2
+    g = director_metric(phi, np.full_like(phi, 0.8), np.full_like(phi, 0.8 ** -0.5))
+    exact = np.trapezoid(np.sqrt(np.einsum("a,qab,b->q", e, g, e)), s)
+    assert np.sqrt(e @ field.abar[face] @ e) == pytest.approx(exact, rel=1e-6)
+
+
+def test_edge_metric_is_second_order_where_centroid_samples_are_first_order():
+    # The exact isometry of a designed sphere cap (its forward shape) strains the faces
+    # of nested meshes by O(h^2) with edge lengths and by O(h) with centroid samples.
+    from maskgen import disk as disk_design
+    from maskgen.relax.mesh import subdivide
+
+    d = disk_design.design(disk_design.SphereCap(curvature_radius=7.0), 10.0)
+    shape = d.predicted_shape()
+    mesh = mesh_disk(10.0, size=2.5)
+    h, worst = [], {"edges": [], "centroid": []}
+    for level in range(3):
+        R = np.hypot(*mesh.points.T)
+        scale = np.interp(R, shape.R_mm, shape.psi_mm) / np.where(R > 0, R, 1)
+        x = np.column_stack([mesh.points * scale[:, None], np.interp(R, shape.R_mm, shape.z_mm)])
+        chord2 = np.sum((x[mesh.faces[:, [1, 2, 0]]] - x[mesh.faces]) ** 2, axis=2)
+        for rule in worst:
+            l2 = _edge_lengths2(mesh, azimuthal_metric(mesh, d.lambda_at, 0.5, 1.0, quadrature=rule).abar)
+            worst[rule].append(np.abs(chord2 / l2 - 1).max())
+        h.append(2.5 / 2 ** level)
+        mesh = subdivide(mesh, circles=(10.0,))
+    slope = {rule: np.polyfit(np.log(h), np.log(err), 1)[0] for rule, err in worst.items()}
+    assert slope["edges"] > 1.8 and slope["centroid"] < 1.2, slope
 
 
 @pytest.mark.parametrize("profile, nu, quadrature, match", [

@@ -279,6 +279,10 @@ def measure(preview: Preview) -> dict:
 
 # -- one call: a design in, its relaxed shape, measurements and report out -------------
 
+#: Most Newton iterations a relaxation may be given (a few hundred converge any scene).
+MAX_ITER = 100_000
+
+
 @dataclass(frozen=True)
 class RelaxSettings:
     """How a scene is relaxed: mesh size, tolerance, thickness (mm), model."""
@@ -337,8 +341,10 @@ def relax_settings(source, *, quality: str = "normal", mesh_size: float | None =
     tol = preset_tol if tol is None else tol
     if not (isinstance(tol, (int, float)) and math.isfinite(tol) and 0 < tol < 1):
         raise MaskgenError(f"tol={tol!r} must be in (0, 1)")
-    if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
-        raise MaskgenError(f"max_iter={max_iter!r} must be >= 1")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, int) or not 1 <= max_iter <= MAX_ITER:
+        raise MaskgenError(f"max_iter={max_iter!r} must be an integer in [1, {MAX_ITER}]")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 63:
+        raise MaskgenError(f"seed={seed!r} must be an integer in [0, 2**63 - 1]")
     t = thickness if thickness is not None else 0.02 * length
     return RelaxSettings(name, length, size, tol, max_iter, t, quality.value, model, seed)
 

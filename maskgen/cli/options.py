@@ -53,10 +53,23 @@ def _default_text(p: Param) -> str:
     return f" [default: {p.default:g}]" if isinstance(p.default, float) else f" [default: {p.default}]"
 
 
+def _range_text(p: Param) -> str:
+    """`` [range: 1-200]`` for a count, `` [range: > 0 to 10000 mm]`` for a bounded number."""
+    if p.choices or p.kind not in (int, float) or p.low is None or p.high is None:
+        return ""
+    if p.kind is int:
+        return f" [range: {int(p.low)}-{int(p.high)}]"
+    unit = f" {p.unit}" if p.unit else ""
+    low = f"> {p.low:g}" if p.low_open else f"{p.low:g}"
+    high = f"< {p.high:g}" if p.high_open else f"{p.high:g}"
+    return f" [range: {low} to {high}{unit}]"
+
+
 def param_option(p: Param, *, help: str | None = None, show_default: bool = True):
-    """A click option for ``p``: its flag, type (choices, int, float, text), help and
-    ``None`` as default (not given: the library's default applies)."""
-    text = (help if help is not None else p.help) + (_default_text(p) if show_default else "")
+    """A click option for ``p``: its flag, type (choices, int, float, text), help with the
+    allowed range, and ``None`` as default (not given: the library's default applies)."""
+    text = ((help if help is not None else p.help) + _range_text(p)
+            + (_default_text(p) if show_default else ""))
     if p.kind is bool:
         return click.option(p.cli_flag, p.name, default=None, help=text)
     if p.choices and p.kind is int:

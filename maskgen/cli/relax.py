@@ -19,7 +19,7 @@ from maskgen.fileio import atomic_write, plan_outputs
 
 #: The relax options' names in the library's messages, and their flags.
 RELAX_FLAGS = {"thickness": "--thickness", "mesh_size": "--mesh-size", "tol": "--tol",
-               "max_iter": "--max-iter", "quality": "--quality", "model": "--model"}
+               "max_iter": "--max-iter", "quality": "--quality", "model": "--model", "seed": "--seed"}
 
 
 def _scene(ctx, args: tuple[str, ...]):
@@ -74,10 +74,12 @@ Examples:
               help="Mesh size and solver tolerance preset (draft: L/8, 1e-6; normal: L/16, 1e-8; fine: L/32, 1e-9).")
 @click.option("--mesh-size", type=float, default=None, help="Element size, mm (overrides --quality's).")
 @click.option("--tol", type=float, default=None, help="Relative gradient tolerance (overrides --quality's).")
-@click.option("--max-iter", type=int, default=300, show_default=True, help="Newton iteration limit.")
+@click.option("--max-iter", type=int, default=300, show_default=True,
+              help="Newton iteration limit, 1-100000.")
 @click.option("--model", type=click.Choice(["shell", "isometry"]), default="shell", show_default=True,
               help="shell: relax; isometry: return the exact isometry (the t -> 0 limit) directly.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the symmetry-breaking perturbation.")
+@click.option("--seed", type=int, default=0, show_default=True,
+              help="Seed of the symmetry-breaking perturbation, 0 to 2**63-1.")
 @click.option("--out", "outs", multiple=True, type=click.Path(dir_okay=False),
               help="Output .obj, .ply, .png or .html (repeatable). [default: output/<scene>-shape.ply and .png]")
 @click.option("--report", is_flag=True, default=False,

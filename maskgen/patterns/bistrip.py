@@ -148,7 +148,7 @@ register(Pattern(
      Param("teeth", int, 4, low=1, high=MAX_TEETH, help="Whole zig-zag teeth across the strip.",
            builder_checks=True),
      Param("pitch", float, None, unit="mm", low=0, low_open=True, builder_checks=True,
-           help="Tooth pitch along y, mm (overrides --teeth)."),
+           help="Tooth pitch along y, mm (overrides --teeth; at most 10000 teeth)."),
      Param("lit_side", str, "right", choices=("right", "left"), builder_checks=True,
            help="Which half is lit (x > 0 or x < 0).")),
     summary="Bi-strip: a strip (width along the director, height across) lit on one side of "

@@ -361,7 +361,8 @@ register(Pattern(
            help="Curve file: .svg (path/polyline/line), .dxf (polylines, lines), .csv (x,y mm)."),
      Param("path_index", int, 0, low=0, high=100_000, help="Which path of --input to use."),
      Param("tooth", float, 1.0, unit="mm", low=0, low_open=True, high=10_000.0, builder_checks=True,
-           help="Longest zig-zag tooth along the curve, mm: smaller strays less."),
+           help="Longest zig-zag tooth along the curve, mm: smaller strays less (at most "
+                "10000 teeth along the curve)."),
      Param("closed", bool, None, flag="--closed/--open",
            help="Treat the curve as a ring. [default: auto]"),
      Param("lit_side", str, None, choices=("inside", "outside", "left", "right"), builder_checks=True,

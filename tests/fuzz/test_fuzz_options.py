@@ -157,3 +157,77 @@ def test_build_templates_with_overrides(name, sets):
                                                               "--out", "a.svg"]]))
 def test_max_memory(size, command):
     _run(["--max-memory", size, *command])
+
+
+@__import__("pytest").mark.parametrize("opts", [
+    ["--seed", "-1"], ["--seed", str(2 ** 63)], ["--max-iter", "0"], ["--max-iter", "1000000"],
+    ["--mesh-size", "nan"], ["--mesh-size", "-1"], ["--mesh-size", "1e-9"], ["--thickness", "inf"],
+    ["--thickness", "0"], ["--tol", "1"], ["--tol", "nan"], ["--quality", "best"]])
+def test_relax_hostile_values_are_refused_before_any_work(opts):
+    with sandbox() as folder:
+        result = check_invocation(["relax", "--quality", "draft", *opts, "--out", "s.ply", "cone",
+                                   "--size", "10"], folder)
+        assert result.exit_code == 2
+
+
+FRAMES = {"--exposure": number(1.0, 600.0), "--bits": count(1, 8, 8),
+          "--supersample": count(1, 8, 2), "--flat-smooth": number(0.0, 100.0),
+          "--rotation": number(-180.0, 180.0), "--offset": st.sampled_from(["0,0", "1,1", "nan,0", "1e9,0", "a"]),
+          "--reset": number(0.0, 60.0), "--wait": number(0.0, 60.0),
+          "--max-pattern-exposure": count(1, 10_000_000, 100_000),
+          "--mode": st.sampled_from(["bitplanes", "grey", "dither", "video"]),
+          "--device": st.sampled_from(["generic-1080p", "lcr4500", "nonesuch", "missing.toml"]),
+          "--calibration": st.sampled_from(["demo", "missing.json"])}
+
+
+@settings(max_examples=8, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(opts=options(FRAMES, max_size=3))
+def test_frames(opts):
+    from importlib import resources
+
+    cone = resources.files("maskgen").joinpath("data/templates/cone.toml")
+    text = cone.read_text() if cone.is_file() else "pattern = 'cone'\n"
+    with sandbox({"cone.toml": text}) as folder:
+        device = [] if "--device" in opts else ["--device", "generic-1080p"]
+        exposure = [] if "--exposure" in opts else ["--exposure", "60"]
+        check_invocation(["frames", "cone.toml", "--set", "size=10", *device, *exposure, *opts,
+                          "--out", "fr"], folder)
+
+
+@FUZZ
+@given(opts=options({"--device": st.sampled_from(["vialux-xga", "generic-1080p", "x", ""]),
+                     "--corners": st.sampled_from(["9x6", "2x2", "1x1", "0x0", "100x100", "axb", "9x"]),
+                     "--square": number(1.0, 200.0)}, max_size=3))
+def test_projector_checkerboard(opts):
+    device = [] if "--device" in opts else ["--device", "vialux-xga"]
+    _run(["projector", "checkerboard", *device, *opts, "--out", "board.png"])
+
+
+@FUZZ
+@given(name=st.sampled_from(["cone", "snap", "nonesuch", "../cone", "", "disk/sphere"]),
+       dest=st.sampled_from([[], ["."], ["sub/"], ["x.toml"], ["/dev/null/x"]]), force=st.booleans())
+def test_templates(name, dest, force):
+    with sandbox() as folder:
+        check_invocation(["templates"], folder)
+        check_invocation(["templates", "copy", name, *dest, *(["--force"] if force else [])], folder)
+
+
+@FUZZ
+@given(opts=options({"--wavelength": number(200.0, 1000.0), "--temperature": number(-50.0, 200.0),
+                     "--exposure": number(0.0, 3600.0), "--date": st.sampled_from(
+                         ["2024-05-03", "yesterday", "2024-13-45", ""]),
+                     "--model": st.sampled_from(["pchip", "hill", "table", "gamma", "lut"])}),
+       kind=st.sampled_from(["material", "projector"]))
+def test_calibrate_options(opts, kind):
+    if kind == "projector":
+        opts = [o for k, o in zip(opts[::2], zip(opts[::2], opts[1::2]))
+                if k not in ("--temperature", "--exposure")]
+        opts = [a for pair in opts for a in pair]
+    data = {"material": "intensity_mw_cm2,lambda_par\n" + "".join(
+                f"{i},{1 - 0.3 * i / (i + 40) + 0.002 * (-1) ** k}\n"
+                for k, i in enumerate(range(0, 121, 10)) for _ in range(2)),
+            "projector": "grey,intensity_mw_cm2\n" + "".join(
+                f"{g},{100 * (g / 255) ** 2.2 + 0.05}\n" for g in range(0, 256, 16))}
+    with sandbox({"d.csv": data[kind]}) as folder:
+        check_invocation(["calibrate", kind, "d.csv", "--out", "cal.json", *opts], folder)

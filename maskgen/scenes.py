@@ -21,8 +21,10 @@ from maskgen.errors import MaskgenError
 from maskgen.layout import Layout
 from maskgen.patterns.registry import find_pattern
 from maskgen.relax import ShellEnergy, relax
+from maskgen.relax.estimate import richardson_estimate, rigid_align, shape_error
 from maskgen.relax.measure import (angle_defects, boundary_vertices, cone_semi_angle, fit_sphere,
-                                   revolution_axis, revolution_profile, total_curvature_near)
+                                   meridian_distance, revolution_axis, revolution_profile,
+                                   total_curvature_near)
 from maskgen.relax.mesh import mesh_disk, mesh_layout
 from maskgen.relax.metric import azimuthal_metric, onoff_metric
 from maskgen.relax.types import Mesh, MetricField
@@ -62,6 +64,9 @@ class Scene:
     design: Any = None
     predictions: dict = field(default_factory=dict)
     start: np.ndarray | None = None  # where the relaxation starts (default: the seed)
+    # the target metric on mesh.coarse (the mesh the preview's subdivides), for the
+    # Richardson estimate of the discretisation error (maskgen.relax.estimate)
+    coarse_metric: MetricField | None = None
 
     @property
     def start_name(self) -> str:
@@ -121,6 +126,8 @@ def disk_scene(design, *, thickness: float, element_size: float,
     mesh = mesh_disk(design.radius, hole=design.hole, size=element_size,
                      center_size=element_size / 3 if design.hole == 0 else None)
     metric = azimuthal_metric(mesh, lam, design.nu, t, quadrature=quadrature)
+    coarse = (None if mesh.coarse is None
+              else azimuthal_metric(mesh.coarse, lam, design.nu, t, quadrature=quadrature))
     shape = design.predicted_shape()
     R = np.hypot(mesh.points[:, 0], mesh.points[:, 1])
     psi = np.interp(R, shape.R_mm, shape.psi_mm)
@@ -129,7 +136,8 @@ def disk_scene(design, *, thickness: float, element_size: float,
         scale = np.where(R > 0, psi / np.where(R > 0, R, 1), 0.0)
     seed = np.column_stack([mesh.points * scale[:, None], -z])
     return Scene("disk", mesh, metric, seed, "forward isometry", length, t, design=design,
-                 predictions={"rim_radius_mm": design.rim_radius, "height_mm": design.height})
+                 predictions={"rim_radius_mm": design.rim_radius, "height_mm": design.height},
+                 coarse_metric=coarse)
 
 
 @dataclass(frozen=True)
@@ -147,6 +155,7 @@ class Preview:
     result: Any  # RelaxResult, or None for the isometry model
     energies: Mapping[str, float]
     energy_density: np.ndarray
+    estimate: Any = None  # ErrorEstimate (maskgen.relax.estimate) when the mesh is nested
 
     @property
     def stretch_energy(self) -> float:
@@ -166,6 +175,10 @@ def run_preview(scene: Scene, *, model: Model = Model.SHELL, tol: float = 1e-8,
         start = scene.seed if scene.start is None else scene.start
         result = relax(energy, start, tol=tol, max_iter=max_iter, seed=seed, callback=callback)
         x = result.x
+    estimate = None
+    if model is Model.SHELL and scene.coarse_metric is not None:
+        estimate = richardson_estimate(x, ShellEnergy(scene.mesh.coarse, scene.coarse_metric),
+                                       scene.length_mm, tol=tol, seed=seed)
     parts = energy.parts(x)
     faces = scene.mesh.faces
     area = np.abs(scene.mesh.face_areas())
@@ -173,7 +186,7 @@ def run_preview(scene: Scene, *, model: Model = Model.SHELL, tol: float = 1e-8,
     n = scene.mesh.n_vertices
     per_vertex = (np.bincount(faces.ravel(), weights=np.repeat(dens * area, 3), minlength=n)
                   / np.maximum(np.bincount(faces.ravel(), weights=np.repeat(area, 3), minlength=n), 1e-300))
-    return Preview(scene, x, model, result, dict(parts.terms), per_vertex)
+    return Preview(scene, x, model, result, dict(parts.terms), per_vertex, estimate)
 
 
 def _dihedral_max_deg(x: np.ndarray, faces: np.ndarray, keep_vertex: np.ndarray) -> float:
@@ -263,15 +276,21 @@ def measure(preview: Preview) -> dict:
             out["sphere_fit_rms_mm"] = rms
         point, axis = revolution_axis(x, mesh.points)
         psi, z = revolution_profile(x, point, axis)
-        target = np.asarray(d.lambda_at(np.clip(R, d.hole, d.radius))) * R
-        err = psi - target
-        out["profile_error_max_mm"] = float(np.max(np.abs(err)))
+        # distance from the designed surface, the shape superposed on the seed (which
+        # lies on it, axis along z) by the best rigid motion
+        err = meridian_distance(rigid_align(x, s.seed), d.psi_mm, -np.asarray(d.z_mm))
+        out["profile_error_max_mm"] = float(np.max(err))
         out["profile_error_rms_mm"] = float(np.sqrt(np.mean(err**2)))
         out["profile_error_relative"] = out["profile_error_max_mm"] / out_r
         if kind == "cylinder":
             sel = R > d.hole + 0.1 * (d.radius - d.hole)
             out["cylinder_radius_mm"] = float(np.mean(psi[sel]))
             out["cylinder_radius_predicted_mm"] = float(d.target.inner_radius)
+    if s.kind != "onoff" or s.seed_name != "flat":
+        # vertex by vertex from the isometry (the designed surface of a disk)
+        err = shape_error(x, s.seed, s.length_mm)
+        out["shape_error_max_mm"], out["shape_error_rms_mm"] = err.max_mm, err.rms_mm
+        out["shape_error_relative"] = err.max_relative
     defect, _ = angle_defects(x, mesh.faces)
     out["total_gauss_curvature_deg"] = float(np.degrees(np.nansum(defect)))
     return out
@@ -335,7 +354,7 @@ def relax_settings(source, *, quality: str = "normal", mesh_size: float | None =
     except ValueError:
         raise MaskgenError(f"model={model!r} must be one of {', '.join(m.value for m in Model)}") from None
     frac, preset_tol = PRESETS[quality]
-    size = mesh_size if mesh_size is not None else frac * 2 * length
+    size = mesh_size if mesh_size is not None else frac * length
     if not (isinstance(size, (int, float)) and math.isfinite(size) and 0 < size <= 2 * length):
         raise MaskgenError(f"mesh_size={size!r} mm must be in (0, {2 * length:g}] mm")
     tol = preset_tol if tol is None else tol
@@ -429,6 +448,7 @@ class ShapePreview:
             "energy_units": "mu * mm^3 (mu: 3D shear modulus)",
             "final_gradient_norm": res.grad_norm if res is not None else None,
             "final_gradient_relative": res.grad_rel if res is not None else None,
+            **_estimate_keys(pv.estimate),
             "measured": self.measured, "predictions": sc.predictions,
             "warnings": list(self.warnings), "outputs": [str(p) for p in outputs],
         }
@@ -439,6 +459,19 @@ class ShapePreview:
 
         return json.dumps(self.report(scene=scene, outputs=outputs), indent=1,
                           default=_jsonable).encode()
+
+
+def _estimate_keys(estimate) -> dict:
+    """Report keys of the Richardson estimate (None where there is no coarse mesh)."""
+    if estimate is None:
+        return {"shape_error_estimate_mm": None, "shape_error_estimate_relative": None}
+    return {"shape_error_estimate_mm": estimate.max_mm,
+            "shape_error_estimate_rms_mm": estimate.rms_mm,
+            "shape_error_estimate_relative": estimate.max_relative,
+            "shape_error_estimate_method": (
+                f"Richardson: |x_h - x_2h| / (2^p - 1), p = {estimate.order:g}, against the "
+                f"{estimate.coarse_vertices}-vertex mesh this one subdivides"
+                + ("" if estimate.coarse_result.success else " (the coarse relaxation did not converge)"))}
 
 
 def _jsonable(v):

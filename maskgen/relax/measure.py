@@ -127,3 +127,28 @@ def revolution_profile(x: np.ndarray, point: np.ndarray, axis: np.ndarray) -> tu
     z = d @ axis
     psi = np.linalg.norm(d - np.outer(z, axis), axis=1)
     return psi, z
+
+
+def meridian_distance(x: np.ndarray, psi_curve: np.ndarray, z_curve: np.ndarray) -> np.ndarray:
+    """Distance ``(N,)`` mm of points ``x (N, 3)`` from a surface of revolution about the z axis.
+
+    The surface is the meridian polyline ``(psi_curve, z_curve) (M,)`` mm (distance from
+    the axis, height) revolved about the z axis; a point's distance from it is the
+    distance of ``(|x_xy|, x_z)`` from the polyline in the meridian half-plane, exact
+    for the polyline (the nearest vertex found by a k-d tree, then its two segments).
+    """
+    from scipy.spatial import cKDTree
+
+    curve = np.column_stack([psi_curve, z_curve]).astype(float)
+    curve = curve[np.all(np.isfinite(curve), axis=1)]
+    q = np.column_stack([np.hypot(x[:, 0], x[:, 1]), x[:, 2]])
+    _, k = cKDTree(curve).query(q)
+    best = np.linalg.norm(q - curve[k], axis=1)
+    for step in (-1, 1):
+        j = np.clip(k + step, 0, len(curve) - 1)
+        a, b = curve[np.minimum(k, j)], curve[np.maximum(k, j)]
+        ab = b - a
+        s = np.clip(np.einsum("ij,ij->i", q - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab),
+                                                                  1e-300), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(q - a - s[:, None] * ab, axis=1))
+    return best

@@ -1,0 +1,71 @@
+"""Shape error and the Richardson estimate of the discretisation error."""
+import numpy as np
+import pytest
+
+from maskgen import disk
+from maskgen.errors import GeometryError
+from maskgen.relax import ShellEnergy, relax
+from maskgen.relax.estimate import richardson_estimate, rigid_align, shape_error
+from maskgen.relax.measure import meridian_distance
+from maskgen.relax.mesh import subdivide
+from maskgen.relax.metric import azimuthal_metric
+from maskgen.scenes import disk_scene, measure, run_preview
+
+
+def _rotation(seed: int) -> np.ndarray:
+    q, _ = np.linalg.qr(np.random.default_rng(seed).standard_normal((3, 3)))
+    return q * np.sign(np.linalg.det(q))
+
+
+def test_rigid_alignment_undoes_a_rigid_motion():
+    x = np.random.default_rng(1).standard_normal((40, 3))
+    moved = x @ _rotation(2).T + [3.0, -1.0, 2.0]
+    np.testing.assert_allclose(rigid_align(moved, x), x, atol=1e-12)
+    err = shape_error(moved, x, 2.0)
+    assert err.max_mm < 1e-12 and err.rms_mm < 1e-12
+    mirrored = x * [1, 1, -1]            # a reflection is not a rigid motion
+    assert shape_error(mirrored, x, 1.0).max_mm > 0.1
+    with pytest.raises(GeometryError, match="both be"):
+        rigid_align(x[:, :2], x[:, :2])
+
+
+def test_meridian_distance_is_the_distance_from_the_sphere():
+    a = 7.0
+    theta = np.linspace(0.0, 1.5, 3001)
+    points = np.random.default_rng(3).uniform(-6, 6, (50, 3))
+    d = meridian_distance(points, a * np.sin(theta), a - a * np.cos(theta))
+    exact = np.abs(np.linalg.norm(points - [0, 0, a], axis=1) - a)
+    near = np.arctan2(np.hypot(*points[:, :2].T), a - points[:, 2]) < 1.5   # nearest point on the cap
+    np.testing.assert_allclose(d[near], exact[near], atol=1e-6)
+
+
+def _forward_seed(design, points: np.ndarray) -> np.ndarray:
+    """The design's forward shape at reference ``points`` (as the disk scene seeds it)."""
+    shape = design.predicted_shape()
+    R = np.hypot(*points.T)
+    scale = np.interp(R, shape.R_mm, shape.psi_mm) / np.where(R > 0, R, 1.0)
+    return np.column_stack([points * scale[:, None], -np.interp(R, shape.R_mm, shape.z_mm)])
+
+
+@pytest.mark.parametrize("design, thickness, size", [
+    (disk.design(disk.SphereCap(curvature_radius=7.0), 10.0), 0.5, 2.5),
+    (disk.design(disk.Cylinder(inner_radius=5.0), 8.0), 0.16, 1.0),
+])
+def test_estimate_bounds_the_distance_from_a_much_finer_solution(design, thickness, size):
+    # the preview on mesh h, its estimate from the mesh 2h it subdivides, the truth from
+    # mesh h/4 (nested: the preview's vertices are the finer mesh's first)
+    scene = disk_scene(design, thickness=thickness, element_size=size)
+    preview = run_preview(scene, tol=1e-10)
+    estimate = preview.estimate
+    assert estimate.coarse_result.success and estimate.coarse_vertices == scene.mesh.coarse.n_vertices
+    circles = (design.radius,) + ((design.hole,) if design.hole else ())
+    finer = subdivide(subdivide(scene.mesh, circles=circles), circles=circles)
+    metric = azimuthal_metric(finer, design.lambda_at, design.nu, thickness)
+    truth = relax(ShellEnergy(finer, metric), _forward_seed(design, finer.points), tol=1e-10)
+    assert truth.success
+    true_error = shape_error(preview.x, truth.x[:scene.mesh.n_vertices], scene.length_mm)
+    assert true_error.max_mm <= estimate.max_mm <= 4 * true_error.max_mm
+    assert true_error.rms_mm <= estimate.rms_mm
+    m = measure(preview)
+    assert m["shape_error_max_mm"] >= m["shape_error_rms_mm"] > 0
+    assert m["profile_error_max_mm"] <= m["shape_error_max_mm"] + 1e-12

@@ -153,15 +153,13 @@ class Layout:
 
 def ring_segments(geom: BaseGeometry) -> np.ndarray:
     """All edges of every ring of a (multi)polygon, ``(N, 2, 2) float64`` (mm)."""
-    segs = []
-    for poly in as_multipolygon(geom).geoms:
-        for ring in (poly.exterior, *poly.interiors):
-            xy = np.asarray(ring.coords)
-            if len(xy) >= 2:
-                segs.append(np.stack([xy[:-1], xy[1:]], axis=1))
-    if not segs:
+    parts = shapely.get_parts(as_multipolygon(geom))
+    # every polygon's exterior then its holes, in order, without a loop over polygons
+    xy, ring = shapely.get_coordinates(shapely.get_rings(parts), return_index=True)
+    if len(xy) < 2:
         return np.zeros((0, 2, 2))
-    segs = np.concatenate(segs)
+    same_ring = ring[:-1] == ring[1:]
+    segs = np.stack([xy[:-1][same_ring], xy[1:][same_ring]], axis=1)
     keep = np.any(segs[:, 0] != segs[:, 1], axis=1)  # drop repeated points
     return segs[keep]
 
@@ -189,7 +187,9 @@ def find_tips(lit: BaseGeometry, sheet: Polygon, material: Material,
     """
     size = max(sheet.bounds[2] - sheet.bounds[0], sheet.bounds[3] - sheet.bounds[1])
     tol = 1e-9 * size
-    segs = interface_segments(lit, sheet, tol)
+    # rings oriented (exteriors counter-clockwise, holes clockwise): lit lies left of
+    # every directed interface segment, which says which sectors are lit
+    segs = interface_segments(shapely.orient_polygons(lit), sheet, tol)
     if len(segs) == 0:
         return ()
     ends = segs.reshape(-1, 2)
@@ -200,8 +200,9 @@ def find_tips(lit: BaseGeometry, sheet: Polygon, material: Material,
     interior = shapely.distance(shapely.points(ends), sheet.boundary) > tol
     c, s = math.cos(director_rad), math.sin(director_rad)
     rot = np.array([[c, s], [-s, c]])
-    # every vertex at once: its incident edges' directions sorted by angle, the sectors
-    # between neighbours, a probe inside each sector telling whether it is lit
+    # every vertex at once: its incident edges' directions sorted by angle and the
+    # sectors between neighbours; a sector is lit when the edge it starts from leaves
+    # the vertex (lit on its left) and the edge it ends at arrives (lit on its right)
     first = np.full(len(uniq), len(ends))
     np.minimum.at(first, inverse, np.arange(len(ends)))  # the vertex's first end: its point
     keep = interior[first][inverse]
@@ -212,10 +213,13 @@ def find_tips(lit: BaseGeometry, sheet: Polygon, material: Material,
     dirs = ends[end ^ 1] - ends[first[vertex]]  # the other end of each incident segment
     ang = np.mod(np.arctan2(dirs[:, 1], dirs[:, 0]), 2 * np.pi)
     order = np.lexsort((ang, vertex))
-    vertex, ang = vertex[order], ang[order]
+    vertex, ang, leaves = vertex[order], ang[order], end[order] % 2 == 0
     new_vertex = np.concatenate([[True], vertex[1:] != vertex[:-1]])
     distinct = new_vertex | np.concatenate([[True], np.diff(ang) > 1e-12])
+    merged = np.zeros(len(uniq), dtype=bool)  # two edges in one direction: sides unclear
+    merged[vertex[~distinct]] = True
     vertex, ang, new_vertex = vertex[distinct], ang[distinct], new_vertex[distinct]
+    leaves = leaves[distinct]
     start = np.flatnonzero(new_vertex)
     count = np.diff(np.append(start, len(ang)))
     group_start = np.repeat(start, count)
@@ -223,15 +227,17 @@ def find_tips(lit: BaseGeometry, sheet: Polygon, material: Material,
     wrap = np.append(start[1:], len(ang))  # one past each vertex's last sector
     following[wrap - 1] = start  # the last sector closes on the first direction
     nxt = ang[following]
-    span = np.mod(nxt - ang, 2 * np.pi)
-    span[span == 0] = 2 * np.pi
-    mid = ang + span / 2
-    p = ends[first[vertex]]
-    r = 1e-6 * size
-    probe = p + r * np.column_stack([np.cos(mid), np.sin(mid)])
-    shapely.prepare(lit)
-    is_lit = shapely.contains_xy(lit, probe[:, 0], probe[:, 1]) & (count[np.searchsorted(
-        start, group_start)] >= 2)
+    is_lit = leaves & ~leaves[following]
+    unclear = merged[vertex] | (leaves == leaves[following])
+    if unclear.any():  # probe inside those sectors instead
+        span = np.mod(nxt - ang, 2 * np.pi)
+        span[span == 0] = 2 * np.pi
+        mid = (ang + span / 2)[unclear]
+        probe = ends[first[vertex[unclear]]] + 1e-6 * size * np.column_stack(
+            [np.cos(mid), np.sin(mid)])
+        shapely.prepare(lit)
+        is_lit[unclear] = shapely.contains_xy(lit, probe[:, 0], probe[:, 1])
+    is_lit &= count[np.searchsorted(start, group_start)] >= 2
     u1 = np.column_stack([np.cos(ang), np.sin(ang)])[is_lit] @ rot.T
     u2 = np.column_stack([np.cos(nxt), np.sin(nxt)])[is_lit] @ rot.T
     change = material.sector_angle_change(u1, u2)

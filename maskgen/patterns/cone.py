@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import shapely
 from shapely.geometry import MultiPolygon, Polygon, box
 from shapely.ops import unary_union
 
@@ -87,6 +88,16 @@ def _cell_polygons(xs: np.ndarray, ys: np.ndarray, gamma: float, polarity: str) 
     return polys
 
 
+def union_cells(polys: list[Polygon]) -> MultiPolygon:
+    """Union of cell polygons that tile without overlap and share exact edges.
+
+    GEOS's coverage union only drops the shared edges (a 200 x 200 array: 2 s against
+    17 s for the general union); if the result is not valid the general union is taken.
+    """
+    lit = as_multipolygon(shapely.coverage_union_all(polys)) if polys else MultiPolygon()
+    return lit if lit.is_valid else as_multipolygon(unary_union(polys))
+
+
 def _grid(width: float, height: float, nx: int, ny: int) -> tuple[np.ndarray, np.ndarray]:
     xs = -width / 2 + width * np.arange(nx + 1) / nx
     ys = -height / 2 + height * np.arange(ny + 1) / ny
@@ -99,7 +110,7 @@ def _build(name: str, polarity: str, *, lam_par: float, nu: float, width: float,
     material = _material(lam_par, nu)
     xs, ys = _grid(width, height, nx, ny)
     sheet = box(-width / 2, -height / 2, width / 2, height / 2)
-    lit = as_multipolygon(unary_union(_cell_polygons(xs, ys, material.gamma, polarity)))
+    lit = union_cells(_cell_polygons(xs, ys, material.gamma, polarity))
     hx, hy = width / nx / 2, height / ny / 2
     s = material.pyramid_slope
     gamma = material.gamma

@@ -27,11 +27,10 @@ import dataclasses
 import math
 
 from shapely.geometry import Polygon
-from shapely.ops import unary_union
 
 from maskgen.errors import PatternError
-from maskgen.layout import Layout, as_multipolygon, find_tips
-from maskgen.patterns.cone import _grid
+from maskgen.layout import Layout, find_tips
+from maskgen.patterns.cone import _grid, union_cells
 
 #: The layouts whose point contacts this module splits (cone cells).
 CELL_PATTERNS = {"cone": "cone", "anticone": "anticone", "array": "cone"}
@@ -105,6 +104,6 @@ def split_contacts(layout: Layout, gap_mm: float) -> Layout | None:
     gamma = layout.material.gamma
     if not (math.isfinite(gamma) and gamma > 0):
         return None
-    lit = as_multipolygon(unary_union(_cells(xs, ys, gamma, polarity, gap_mm)))
+    lit = union_cells(_cells(xs, ys, gamma, polarity, gap_mm))
     return dataclasses.replace(layout, lit=lit,
                                tips=find_tips(lit, layout.sheet, layout.material))

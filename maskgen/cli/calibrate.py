@@ -51,6 +51,26 @@ def _apply(options):
     return deco
 
 
+def _fit_and_write(part: str, csv: str, out: str, plot: str | None, force: bool, fit, plot_fn) -> None:
+    """Check the files, fit (``fit()``), store the ``part`` in ``out``, write the plot."""
+    from maskgen.calibration import update_calibration
+
+    if not Path(csv).exists():
+        raise FileFormatError(f"{csv}: no such file")
+    out = Path(out)
+    plot_path = _plot_path(plot, out, part)
+    # --out may exist without --force (the other part is kept): only the plot must be free
+    plan_outputs([("--out", out), ("--plot", plot_path)], force=True, inputs=[csv])
+    plan_outputs([("--plot", plot_path)], force=force)
+    result = fit()
+    update_calibration(out, force=force, **{part: result})
+    click.echo(result.summary())
+    click.echo(f"wrote {out} ({part} calibration)")
+    if plot_path:
+        atomic_write(plot_path, plot_fn(result), force=force)
+        click.echo(f"wrote {plot_path} (plot)")
+
+
 @calibrate.command(help="""Material curve intensity -> lambda_par from a lab CSV.
 
 Columns: intensity_mw_cm2 and lambda_par (or strain = 1 - lambda_par); optional
@@ -69,24 +89,12 @@ Example:
 @click.option("--sample", type=str, default=None, help="Sample name.")
 def material(csv, out, plot, wavelength_nm, date, force, allow_non_monotone, model, temperature_c,
              exposure_s, sample):
-    from maskgen.calibration import fit_material, plot_material, read_material_csv, update_calibration
+    from maskgen.calibration import fit_material, plot_material, read_material_csv
 
-    if not Path(csv).exists():
-        raise FileFormatError(f"{csv}: no such file")
-    out = Path(out)
-    plot_path = _plot_path(plot, out, "material")
-    # --out may exist without --force (the other part is kept): only the plot must be free
-    plan_outputs([("--out", out), ("--plot", plot_path)], force=True, inputs=[csv])
-    plan_outputs([("--plot", plot_path)], force=force)
-    fit = fit_material(read_material_csv(csv), model=model, wavelength_nm=wavelength_nm,
-                       temperature_c=temperature_c, exposure_s=exposure_s, date=date, sample=sample,
-                       allow_non_monotone=allow_non_monotone)
-    update_calibration(out, material=fit, force=force)
-    click.echo(fit.summary())
-    click.echo(f"wrote {out} (material calibration)")
-    if plot_path:
-        atomic_write(plot_path, plot_material(fit), force=force)
-        click.echo(f"wrote {plot_path} (plot)")
+    _fit_and_write("material", csv, out, plot, force, lambda: fit_material(
+        read_material_csv(csv), model=model, wavelength_nm=wavelength_nm,
+        temperature_c=temperature_c, exposure_s=exposure_s, date=date, sample=sample,
+        allow_non_monotone=allow_non_monotone), plot_material)
 
 
 @calibrate.command(help="""Projector response grey -> intensity from a power-meter CSV.
@@ -115,21 +123,9 @@ Example:
               "(gamma applied) or a DMD pattern mode (linear in on-time).")
 def projector(csv, out, plot, wavelength_nm, date, force, allow_non_monotone, model, bits,
               measured_in):
-    from maskgen.calibration import fit_projector, plot_projector, read_projector_csv, update_calibration
+    from maskgen.calibration import fit_projector, plot_projector, read_projector_csv
 
-    if not Path(csv).exists():
-        raise FileFormatError(f"{csv}: no such file")
-    out = Path(out)
-    plot_path = _plot_path(plot, out, "projector")
-    # --out may exist without --force (the other part is kept): only the plot must be free
-    plan_outputs([("--out", out), ("--plot", plot_path)], force=True, inputs=[csv])
-    plan_outputs([("--plot", plot_path)], force=force)
-    fit = fit_projector(read_projector_csv(csv), model=model, bits=None if bits is None else int(bits),
-                        wavelength_nm=wavelength_nm, date=date, measured_in=measured_in,
-                        allow_non_monotone=allow_non_monotone)
-    update_calibration(out, projector=fit, force=force)
-    click.echo(fit.summary())
-    click.echo(f"wrote {out} (projector calibration)")
-    if plot_path:
-        atomic_write(plot_path, plot_projector(fit), force=force)
-        click.echo(f"wrote {plot_path} (plot)")
+    _fit_and_write("projector", csv, out, plot, force, lambda: fit_projector(
+        read_projector_csv(csv), model=model, bits=None if bits is None else int(bits),
+        wavelength_nm=wavelength_nm, date=date, measured_in=measured_in,
+        allow_non_monotone=allow_non_monotone), plot_projector)

@@ -40,9 +40,21 @@ def report_path(report: str | None, outs: list[Path]) -> Path | None:
 def write_pattern(pattern: str, values: dict, outs: list[Path], output_values: dict, *,
                   report: str | None, force: bool, command: str) -> list[Path]:
     """Build a registered pattern from plain values, say what it is, write its outputs."""
+    import threading
+
+    from maskgen.cli import progress
     from maskgen.patterns.registry import build_layout
 
-    layout = build_layout(pattern, values)
+    # a build is one library call: say once on stderr when it passes 2 s (a 200 x 200
+    # array takes ~5 s), rather than nothing until the rendering's progress starts
+    slow = threading.Timer(progress.MIN_S, lambda: click.echo(
+        f"  building the {pattern} layout (over {progress.MIN_S:g} s) ...", err=True))
+    slow.daemon = True
+    slow.start()
+    try:
+        layout = build_layout(pattern, values)
+    finally:
+        slow.cancel()
     summarise(layout)
     return write_outputs(layout, outs, output_values, report=report, force=force, command=command)
 

@@ -37,3 +37,13 @@ def test_a_long_rendering_shows_progress_on_stderr(run, monkeypatch):
     assert res.exit_code == 0, res.output
     assert "rendering: png a.png" in res.stderr and "%" in res.stderr
     assert "rendering" not in res.stdout and Path("a.png").exists()
+
+
+def test_a_long_build_says_so_on_stderr(run, monkeypatch):
+    from maskgen.cli import progress
+
+    monkeypatch.setattr(progress, "MIN_S", 0.01)  # a 60 x 60 array builds in ~0.3 s
+    res = run("array", "--lambda", 0.8, "--nx", 60, "--ny", 60, "--size", 60, "--out", "a.svg")
+    assert res.exit_code == 0, res.output
+    assert "building the array layout (over 0.01 s) ..." in res.stderr
+    assert "building" not in res.stdout

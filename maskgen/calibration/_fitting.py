@@ -239,6 +239,66 @@ def standard_errors(std: np.ndarray, count: np.ndarray, noise_std: float) -> np.
     return s / np.sqrt(count)
 
 
+#: Bins compared all against all up to this many; beyond, within a window of this many
+#: neighbours plus the drift from the running extreme (memory and time stay linear).
+PAIRWISE_BINS = 2048
+
+
+def reversal_threshold(n_sigma: float, bins: int) -> float:
+    """Largest reversal, in combined standard errors, accepted as noise among ``bins``.
+
+    ``n_sigma`` for one comparison; with more bins the largest of their ``bins - 1``
+    steps is larger by chance alone, so the threshold is raised until noise exceeds it
+    as rarely as ``n_sigma`` does once (10,000 rows in 1,000 bins showed 3.2 sigma
+    reversals of a monotone curve)::
+
+        (bins - 1) * P(Z > threshold) = P(Z > n_sigma)
+    """
+    from scipy.stats import norm
+
+    if bins <= 2:
+        return float(n_sigma)
+    return max(float(n_sigma), float(norm.isf(norm.sf(n_sigma) / (bins - 1))))
+
+
+def _worst_reversal(y: np.ndarray, sem: np.ndarray) -> tuple[float, int, int, bool]:
+    """``(z, i, j, any)``: the largest ``(y_i - y_j) / hypot(sem_i, sem_j)`` over ``i < j``
+    (a fall of the increasing ``y``), its bins, and whether ``y`` falls anywhere."""
+    n = y.size
+    best = (0.0, 0, min(1, n - 1))
+    window = n if n <= PAIRWISE_BINS else 256
+    falls = False
+    for start in range(0, n, window):
+        stop = min(n, start + 2 * window)
+        a, b = y[start:stop], sem[start:stop]
+        drop = a[:, None] - a[None, :]
+        later = np.triu(np.ones((a.size, a.size), dtype=bool), k=1)
+        falls = falls or bool(np.any((drop > 0) & later))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            z = np.where((drop > 0) & later, drop / np.hypot(b[:, None], b[None, :]), 0.0)
+        z = np.nan_to_num(z, nan=0.0, posinf=np.inf)
+        k, m = np.unravel_index(np.argmax(z), z.shape)
+        if z[k, m] > best[0]:
+            best = (float(z[k, m]), start + int(k), start + int(m))
+        if stop == n:
+            break
+    if n > window:  # slow drifts: each bin against the highest bin before it
+        top = np.maximum.accumulate(y)
+        arg = np.zeros(n, dtype=np.int64)
+        new_top = np.concatenate([[True], y[1:] > top[:-1]])
+        arg[new_top] = np.flatnonzero(new_top)
+        arg = np.maximum.accumulate(arg)
+        drop = top - y
+        falls = falls or bool(np.any(drop > 0))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            z = np.where(drop > 0, drop / np.hypot(sem[arg], sem), 0.0)
+        z = np.nan_to_num(z, nan=0.0, posinf=np.inf)
+        m = int(np.argmax(z))
+        if z[m] > best[0]:
+            best = (float(z[m]), int(arg[m]), m)
+    return best[0], best[1], best[2], falls
+
+
 def monotone_problem(x: np.ndarray, mean: np.ndarray, sem: np.ndarray, noise: float,
                      noise_source: str, *, increasing: bool, n_sigma: float, quantity: str,
                      x_label: str, unit: str = "") -> str | None:
@@ -253,21 +313,18 @@ def monotone_problem(x: np.ndarray, mean: np.ndarray, sem: np.ndarray, noise: fl
     zig-zag, and a scatter half the range says the data do not determine a curve.
     """
     sign = 1.0 if increasing else -1.0
-    reversal = sign * (mean[:, None] - mean[None, :])  # > 0: bin i beyond later bin j
-    later = np.triu(np.ones((x.size, x.size), dtype=bool), k=1)
-    combined = np.hypot(sem[:, None], sem[None, :])
-    with np.errstate(invalid="ignore", divide="ignore"):
-        z = np.where(reversal > 0, reversal / combined, 0.0)
-    z = np.where(later, np.nan_to_num(z, nan=0.0, posinf=np.inf), 0.0)
-    i, j = np.unravel_index(np.argmax(z), z.shape)
-    if z[i, j] > n_sigma:
+    z_max, i, j, reverses = _worst_reversal(sign * np.asarray(mean, float), np.asarray(sem, float))
+    threshold = reversal_threshold(n_sigma, x.size)
+    if z_max > threshold:
         trend, against = ("increase", "falls") if increasing else ("decrease", "rises")
+        many = f": {n_sigma:g} sigma over {x.size} bins" if threshold > n_sigma else ""
         return (f"{quantity} must {trend} as {x_label} increases (plateaus allowed), but "
                 f"{against} from {mean[i]:.6g} +- {sem[i]:.2g} at {x_label}={x[i]:.6g} to "
                 f"{mean[j]:.6g} +- {sem[j]:.2g} at {x_label}={x[j]:.6g}: a reversal of "
-                f"{z[i, j]:.3g} combined standard errors (at most {n_sigma:g} allowed as noise)")
+                f"{z_max:.3g} combined standard errors (at most {threshold:.3g} allowed as "
+                f"noise{many})")
     span = float(np.max(mean) - np.min(mean))
-    if noise_source == LOCAL_NOISE and np.max(reversal[later], initial=0.0) > 0 and not (
+    if noise_source == LOCAL_NOISE and reverses and not (
             noise <= MAX_NOISE_FRACTION * span):
         return (f"{quantity} scatters by {noise:.3g}{unit} ({noise_source}), "
                 f"{noise / span:.0%} of the range {span:.3g}{unit} its bins span (at most "

@@ -106,7 +106,8 @@ def test_non_monotone_beyond_noise_is_refused():
     with pytest.raises(CalibrationError, match=(
             r"^synthetic: lambda_par must decrease as intensity_mw_cm2 increases \(plateaus allowed\), "
             r"but rises from .* at intensity_mw_cm2=70 to .* at intensity_mw_cm2=80: a reversal of "
-            r"[\d.]+ combined standard errors \(at most 3 allowed as noise\); measure "
+            r"[\d.]+ combined standard errors \(at most 3.69 allowed as noise: 3 sigma over "
+            r"13 bins\); measure "
             r"replicates, or pass --allow-non-monotone to use it anyway")):
         fit_material(MaterialData(d.intensity_mw_cm2, lam, source="synthetic"))
 

@@ -109,3 +109,33 @@ def test_monotone_singletons_are_accepted_with_an_honest_noise():
         m = fit_material(make_material(seed=seed, replicates=1,
                                        intensities=np.arange(0.0, 121.0, 5.0)))
         assert 0.4 * NOISE < m.bins.noise_std < 2 * NOISE
+
+
+def test_many_bins_of_a_monotone_curve_are_not_refused_by_chance():
+    # 10,000 rows at random intensities: 1,000 bins, whose largest chance reversal was 3.2
+    # sigma; the threshold grows with the bins so noise crosses it as rarely as 3 sigma once
+    rng = np.random.default_rng(0)
+    intensity = rng.uniform(0, 20, 10_000)
+    lam = 1 - 0.3 * intensity / (intensity + 5) + rng.normal(0, 0.002, intensity.size)
+    m = fit_material(MaterialData(intensity, lam))
+    assert m.bins.x.size > 900 and m.warnings == ()
+
+
+def test_many_bins_still_catch_a_dip_and_a_drift():
+    from maskgen.calibration._fitting import PAIRWISE_BINS, monotone_problem
+
+    rng = np.random.default_rng(1)
+    n = 4 * PAIRWISE_BINS  # compared within windows plus against the running maximum
+    x = np.arange(n, dtype=float)
+    y = x * 1e-3 + rng.normal(0, 1e-4, n)
+    sem = np.full(n, 1e-4)
+    kwargs = dict(increasing=True, n_sigma=3.0, quantity="q", x_label="grey")
+    assert monotone_problem(x, y, sem, 1e-4, "replicates", **kwargs) is None
+    dip = y.copy()
+    dip[5000] -= 0.01
+    assert "falls from" in monotone_problem(x, dip, sem, 1e-4, "replicates", **kwargs)
+    # a slow fall no window sees (1e-7 a bin: 3.6 sigma across a 512-bin window, under the
+    # 8,192-bin threshold of ~4.9) but 28 sigma from the top: caught against the running max
+    smooth = np.where(x < 4000, x * 1e-3, 3.999 - (x - 3999) * 1e-7)
+    problem = monotone_problem(x, smooth, np.full(n, 1e-5), 1e-5, "replicates", **kwargs)
+    assert problem and "falls from 3.999 " in problem

@@ -24,9 +24,10 @@ from pathlib import Path
 import numpy as np
 
 from maskgen.calibration._fitting import Bins, FitQuality
+from maskgen.calibration._fitting import pchip as pchip_curve
 from maskgen.calibration.chain import Calibration
 from maskgen.calibration.csvdata import MaterialData, ProjectorData
-from maskgen.calibration.hill import HILL_FORMULA, HILL_PARAMETERS, HillFit
+from maskgen.calibration.hill import HILL_FORMULA, HILL_PARAMETERS, HillFit, hill_lambda
 from maskgen.calibration.material import MaterialCalibration, PchipCurve
 from maskgen.calibration.metadata import CalibrationMetadata
 from maskgen.calibration.gamma import GAMMA_FORMULA, GAMMA_PARAMETERS, GammaFit
@@ -83,14 +84,24 @@ def _value(v, missing: float = math.nan) -> float:
     return missing if v is None else float(v)
 
 
+#: Residuals of fits to more points than this are not stored (``null``): they follow from
+#: the stored data and curve, and a million of them took a second to write and to read.
+STORED_RESIDUALS_MAX = 100_000
+
+
 def _quality(q: FitQuality) -> dict:
-    return {"residuals": _list(q.residuals), "rms": _num(q.rms), "r_squared": _num(q.r_squared),
+    residuals = _list(q.residuals) if q.residuals.size <= STORED_RESIDUALS_MAX else None
+    return {"residuals": residuals, "rms": _num(q.rms), "r_squared": _num(q.r_squared),
             "dof": q.dof}
 
 
-def _read_quality(d: dict) -> FitQuality:
-    return FitQuality(_array(d["residuals"]), _value(d["rms"]), _value(d["r_squared"]),
-                      int(d["dof"]))
+def _read_quality(d: dict, recompute=None) -> FitQuality:
+    """``recompute()`` gives the residuals a file did not store (``null``)."""
+    if d["residuals"] is None and recompute is not None:
+        residuals = recompute()
+    else:
+        residuals = _array(d["residuals"])
+    return FitQuality(residuals, _value(d["rms"]), _value(d["r_squared"]), int(d["dof"]))
 
 
 def _bins(b: Bins, x: str, y: str) -> dict:
@@ -112,12 +123,15 @@ def _result(r, names: tuple[str, ...], formula: str) -> dict:
             "message": r.message, "nfev": int(r.nfev), "quality": _quality(r.quality)}
 
 
-def _read_result(d: dict, names: tuple[str, ...]) -> dict:
-    return {**{n: _value(d[n]) for n in names},
+def _read_result(d: dict, names: tuple[str, ...], residuals=None) -> dict:
+    """Fields of a fit result; ``residuals(params)`` recomputes unstored residuals."""
+    params = [_value(d[n]) for n in names]
+    return {**dict(zip(names, params)),
             "stderr": np.array([_value(d["stderr"][n], math.inf) for n in names]),
             "covariance": _array(d["covariance"], math.inf), "success": bool(d["success"]),
             "status": int(d["status"]), "message": str(d["message"]), "nfev": int(d["nfev"]),
-            "quality": _read_quality(d["quality"])}
+            "quality": _read_quality(d["quality"], None if residuals is None
+                                     else (lambda: residuals(params)))}
 
 
 def material_to_dict(m: MaterialCalibration) -> dict:
@@ -147,11 +161,19 @@ def material_from_dict(d: dict) -> MaterialCalibration:
     data = MaterialData(_array(raw["intensity_mw_cm2"]), _array(raw["lambda_par"]),
                         raw["exposure_s"], None if raw["sample"] is None else tuple(raw["sample"]),
                         str(raw["source"]))
-    pchip = PchipCurve(_array(d["pchip"]["knots_mw_cm2"]), _array(d["pchip"]["knots_lambda_par"]),
-                       _read_quality(d["pchip"]["quality"]))
+    knots_x, knots_y = _array(d["pchip"]["knots_mw_cm2"]), _array(d["pchip"]["knots_lambda_par"])
+
+    def pchip_residuals():
+        at = pchip_curve(knots_x, knots_y)(np.clip(data.intensity_mw_cm2, knots_x[0], knots_x[-1]))
+        return data.lambda_par - at
+
+    def hill_residuals(params):
+        return data.lambda_par - hill_lambda(data.intensity_mw_cm2, *params)
+
+    pchip = PchipCurve(knots_x, knots_y, _read_quality(d["pchip"]["quality"], pchip_residuals))
     return MaterialCalibration(
         data, _read_bins(d["bins"], "intensity_mw_cm2", "lambda"), pchip,
-        HillFit(**_read_result(d["hill"], HILL_PARAMETERS)), d["model"],
+        HillFit(**_read_result(d["hill"], HILL_PARAMETERS, hill_residuals)), d["model"],
         CalibrationMetadata(**d["metadata"]), float(d["settings"]["intensity_tol_mw_cm2"]),
         float(d["settings"]["monotone_sigma"]), _warnings(d))
 

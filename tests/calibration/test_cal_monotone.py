@@ -139,3 +139,21 @@ def test_many_bins_still_catch_a_dip_and_a_drift():
     smooth = np.where(x < 4000, x * 1e-3, 3.999 - (x - 3999) * 1e-7)
     problem = monotone_problem(x, smooth, np.full(n, 1e-5), 1e-5, "replicates", **kwargs)
     assert problem and "falls from 3.999 " in problem
+
+
+def test_residuals_of_large_fits_are_recomputed_not_stored():
+    import json
+
+    from maskgen.calibration import store
+
+    rng = np.random.default_rng(0)
+    intensity = rng.uniform(0, 20, store.STORED_RESIDUALS_MAX + 1)
+    lam = 1 - 0.3 * intensity / (intensity + 5) + rng.normal(0, 0.002, intensity.size)
+    m = fit_material(MaterialData(intensity, lam))
+    text = dumps(Calibration(m))
+    d = json.loads(text)
+    assert d["material"]["pchip"]["quality"]["residuals"] is None
+    back = loads(text).material
+    np.testing.assert_allclose(back.pchip.quality.residuals, m.pchip.quality.residuals, atol=1e-15)
+    np.testing.assert_allclose(back.hill.quality.residuals, m.hill.quality.residuals, atol=1e-12)
+    assert json.loads(dumps(loads(text))) == d

@@ -1,11 +1,20 @@
-"""Relaxer speed/accuracy trade: mesh size x quality preset x scene (not collected by pytest).
+"""Relaxer speed/accuracy trade (not collected by pytest).
 
-Scenes: the uniform-disk cone, a designed sphere cap, the discrete cone, the anti-cone,
-both bi-strip joins. For each: vertices, iterations, wall time (mesh + metric + relax),
-peak memory of the relaxation (tracemalloc), and the error against theory.
+``python bench/relax_tradeoff.py``            every library disk target and on/off scene
+                                             at draft/normal/fine: vertices, Newton
+                                             iterations, factorisations, wall and CPU
+                                             time, peak traced memory, the shape error
+                                             against the design/isometry and the
+                                             relaxer's own Richardson estimate;
+``python bench/relax_tradeoff.py accuracy``   the sphere cap of issue 11 on nested meshes,
+                                             per-face (centroid) against edge-length
+                                             (Regge) metric: distance from the designed
+                                             sphere in the thin limit and the
+                                             discretisation error at t/R = 0.02, with the
+                                             observed order polyfit(log h, log err);
+``python bench/relax_tradeoff.py big``        one ~20k-vertex sphere cap.
 
-Run:  python bench/relax_tradeoff.py [--quick]   (appends a dated table to bench/RESULTS.md
-and writes bench/out/relax_tradeoff.png)
+Each appends a dated section to bench/RESULTS.md.
 """
 from __future__ import annotations
 
@@ -20,106 +29,160 @@ from pathlib import Path
 import numpy as np
 
 from maskgen import disk
-from maskgen.patterns import anticone, bistrip, cone
+from maskgen.patterns import anticone, array, bistrip, cone
+from maskgen.relax import ShellEnergy, relax
+from maskgen.relax.estimate import rigid_align, shape_error
+from maskgen.relax.measure import meridian_distance
+from maskgen.relax.mesh import mesh_disk, subdivide
+from maskgen.relax.metric import azimuthal_metric
 from maskgen.scenes import PRESETS, Quality, disk_scene, layout_scene, measure, run_preview
 
 
+def _bump():
+    r = np.linspace(0, 12, 200)
+    return disk.Profile.from_meridian(r, 3 * np.exp(-r ** 2 / (2 * 3.0 ** 2)))
+
+
 def scenes():
-    cone_disk = disk.design(disk.UniformCone(lam_par=0.8), 10.0)
-    cap = disk.design(disk.SphereCap(curvature_radius=7.0), 10.0)
-    theory_angle = math.degrees(math.asin(0.8**1.5))
+    """(name, make(element_size, thickness), scene length L mm)."""
+    def disk_of(target, radius):
+        d = disk.design(target, radius)
+        return lambda h, t: disk_scene(d, thickness=t, element_size=h)
 
-    def err_cone(m):
-        return m["cone_semi_angle_deg"] - theory_angle, "deg (semi-angle)"
-
-    def err_cap(m):
-        return m["sphere_radius_mm"] / 7.0 - 1, "rel. (sphere radius)"
-
-    def err_tip(m):
-        t = m["tips"][0]
-        return t["measured_deg"] / t["predicted_deg"] - 1, "rel. (tip curvature)"
+    def layout_of(lay):
+        return lambda h, t: layout_scene(lay, thickness=t, element_size=h)
 
     return [
-        ("disk cone", lambda h: disk_scene(cone_disk, thickness=0.2, element_size=h), 10.0, err_cone),
-        ("sphere cap", lambda h: disk_scene(cap, thickness=0.2, element_size=h), 10.0, err_cap),
-        ("cone", lambda h: layout_scene(cone(lam_par=0.8, size=20), thickness=0.2, element_size=h), 10.0, err_tip),
-        ("anticone", lambda h: layout_scene(anticone(lam_par=0.8, size=20), thickness=0.2, element_size=h),
-         10.0, err_tip),
-        ("bistrip zigzag", lambda h: layout_scene(bistrip(lam_par=0.8, width=20, height=10, teeth=2),
-                                                  thickness=0.05, element_size=h), 5.0, None),
-        ("bistrip straight", lambda h: layout_scene(bistrip(lam_par=0.8, width=20, height=10, teeth=2,
-                                                            join="straight"),
-                                                    thickness=0.05, element_size=h), 5.0, None),
+        ("disk cone", disk_of(disk.UniformCone(lam_par=0.8), 10.0), 10.0),
+        ("sphere cap", disk_of(disk.SphereCap(curvature_radius=7.0), 10.0), 10.0),
+        ("cylinder", disk_of(disk.Cylinder(inner_radius=5.0), 10.0), 10.0),
+        ("negative-K", disk_of(disk.NegativeK(2.0, 3.0), 4.5), 4.5),
+        ("profile (Gaussian bump)", disk_of(_bump(), 10.0), 10.0),
+        ("cone", layout_of(cone(lam_par=0.8, size=20)), 10.0),
+        ("anticone", layout_of(anticone(lam_par=0.8, size=20)), 10.0),
+        ("array 2x2", layout_of(array(lam_par=0.8, nx=2, ny=2, width=20, height=20)), 5.0),
+        ("bistrip zigzag", layout_of(bistrip(lam_par=0.8, width=20, height=10, teeth=2)), 5.0),
     ]
 
 
-def main(quick: bool = False) -> None:
-    fractions = [1 / 8, 1 / 16, 1 / 32] if quick else [1 / 12, 1 / 16, 1 / 32, 1 / 64, 1 / 96, 1 / 128]
-    budget_s = 30 if quick else 150  # skip a scene's finer meshes once one run takes longer
-    rows = []
-    for name, make, length, err in scenes():
-        over = False
-        for frac in fractions:
-            if over:
-                break
-            for quality in (Quality.DRAFT, Quality.NORMAL, Quality.FINE):
-                if quality is not Quality.NORMAL and frac not in (1 / 16, 1 / 32):
-                    continue
-                tol = PRESETS[quality][1]
-                t0 = time.perf_counter()
-                sc = make(frac * 2 * length)
-                t_mesh = time.perf_counter() - t0
-                tracemalloc.start()
-                pv = run_preview(sc, tol=tol, max_iter=400)
-                peak = tracemalloc.get_traced_memory()[1] / 2**20
-                tracemalloc.stop()
-                wall = time.perf_counter() - t0
-                m = measure(pv)
-                e, unit = err(m) if err else (pv.stretch_energy, "stretch energy")
-                rows.append((name, sc.mesh.n_vertices, quality.value, pv.result.nit, t_mesh, wall, peak,
-                             pv.result.status.value, e, unit))
-                print(rows[-1], flush=True)
-                over = over or wall > budget_s
-    head = ("| scene | vertices | tol preset | iterations | mesh+metric s | total s | peak MiB | status "
-            "| error vs theory |\n|---|---|---|---|---|---|---|---|---|")
-    body = "\n".join(f"| {a} | {b} | {c} | {d} | {e:.2f} | {f:.2f} | {g:.0f} | {h} | {i:+.3g} {j} |"
-                     for a, b, c, d, e, f, g, h, i, j in rows)
-    cones = [(r[1], r[5]) for r in rows if r[0] == "disk cone" and r[2] == "normal"]
-    if len(cones) > 2:
-        slope = np.polyfit(np.log([c[0] for c in cones]), np.log([c[1] for c in cones]), 1)[0]
-        scaling = f"\nDisk cone, normal preset: time ~ vertices^{slope:.2f}.\n"
-    else:
-        scaling = ""
-    text = (f"\n## relax_tradeoff ({datetime.date.today()}, {platform.machine()}, 2 cores, "
-            f"python {platform.python_version()}{', quick' if quick else ''})\n"
-            "lambda_par = 0.8, nu = 1/2; disks R = 10 mm, t/R = 0.02; cone/anti-cone 20 mm, t/l = 0.02; "
-            "bi-strips 20 x 10 mm, t/l = 0.01. Seeds: exact isometries (flat for the bi-strips).\n\n"
-            f"Finer meshes of a scene are skipped once one run exceeds {budget_s} s.\n\n"
-            f"{head}\n{body}\n{scaling}")
+def _header(title: str) -> str:
+    return (f"\n## {title} ({datetime.date.today()}, {platform.machine()}, 2 cores, "
+            f"python {platform.python_version()})\n")
+
+
+def _append(text: str) -> None:
     print(text)
     with open(Path(__file__).with_name("RESULTS.md"), "a") as fh:
         fh.write(text)
-    try:
-        import matplotlib
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
 
-        fig, ax = plt.subplots(figsize=(6, 4))
-        for name in dict.fromkeys(r[0] for r in rows):
-            pts = sorted((r[1], r[5]) for r in rows if r[0] == name and r[2] == "normal")
-            ax.loglog(*zip(*pts), "o-", label=name)
-        ax.set_xlabel("vertices")
-        ax.set_ylabel("wall time (s)")
-        ax.legend(fontsize=8)
-        ax.grid(True, which="both", alpha=0.3)
-        out = Path(__file__).with_name("out")
-        out.mkdir(exist_ok=True)
-        fig.tight_layout()
-        fig.savefig(out / "relax_tradeoff.png", dpi=110)
-    except Exception as exc:  # the table is the record; the plot is a convenience
-        print(f"plot skipped: {exc}")
+def _run(make, h, t, tol):
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    tracemalloc.start()
+    sc = make(h, t)
+    pv = run_preview(sc, tol=tol, max_iter=400)
+    peak = tracemalloc.get_traced_memory()[1] / 2 ** 20
+    tracemalloc.stop()
+    return sc, pv, time.perf_counter() - wall0, time.process_time() - cpu0, peak
+
+
+def tradeoff(budget_s: float = 60.0) -> None:
+    rows = []
+    for name, make, length in scenes():
+        for quality in (Quality.DRAFT, Quality.NORMAL, Quality.FINE):
+            frac, tol = PRESETS[quality]
+            sc, pv, wall, cpu, peak = _run(make, frac * length, 0.02 * length, tol)
+            m = measure(pv)
+            err = m.get("shape_error_relative", math.nan)
+            est = pv.estimate.max_relative if pv.estimate is not None else math.nan
+            rows.append((name, quality.value, sc.mesh.n_vertices, pv.result.nit,
+                         pv.result.factorisations, wall, cpu, peak, pv.result.status.value,
+                         100 * err, 100 * est))
+            print(rows[-1], flush=True)
+            if wall > budget_s:
+                break
+    head = ("| scene | quality | vertices | iterations | factorisations | wall s | CPU s | peak MiB "
+            "| status | shape error % L | estimate % L |\n|---|---|---|---|---|---|---|---|---|---|---|")
+    body = "\n".join(f"| {a} | {b} | {c} | {d} | {e} | {f:.2f} | {g:.2f} | {h:.0f} | {i} | {j:.3g} | {k:.3g} |"
+                     for a, b, c, d, e, f, g, h, i, j, k in rows)
+    _append(_header("relax_tradeoff") + "Command: `python bench/relax_tradeoff.py`. t = 0.02 L; "
+            "element size = preset fraction x L (draft 1/8, normal 1/16, fine 1/32); disks on "
+            "nested meshes (the estimate: Richardson against the mesh each subdivides, p = 1); "
+            "shape error: vertex distance after rigid alignment from the designed surface (disks) "
+            "or the isometry (cone, anti-cone, array; the bi-strip has none). Wall includes meshing, "
+            "metric, relaxation and the estimate's coarse relaxation. Finer presets of a scene "
+            f"are skipped once a run exceeds {budget_s:g} s.\n\n{head}\n{body}\n")
+
+
+def _forward(design, points):
+    shape = design.predicted_shape()
+    R = np.hypot(*points.T)
+    scale = np.interp(R, shape.R_mm, shape.psi_mm) / np.where(R > 0, R, 1.0)
+    return np.column_stack([points * scale[:, None], -np.interp(R, shape.R_mm, shape.z_mm)])
+
+
+def accuracy(levels: int = 4) -> None:
+    """Issue 11's sphere-cap table, before (centroid metric) and after (edge lengths)."""
+    d = disk.design(disk.SphereCap(curvature_radius=7.0), 10.0)
+    h0 = 1.25
+    meshes = [mesh_disk(10.0, size=h0, center_size=h0 / 3, levels=0)]
+    for _ in range(levels - 1):
+        meshes.append(subdivide(meshes[-1], circles=(10.0,)))
+    hs = [h0 / 2 ** k for k in range(levels)]
+    lines = []
+    for t in (0.025, 0.2):
+        for rule in ("centroid", "edges"):
+            xs, design_err, its = [], [], []
+            for k, mesh in enumerate(meshes):
+                if rule == "centroid" and k == levels - 1:
+                    break          # 15k vertices at 30+ iterations: minutes; the trend is clear
+                metric = azimuthal_metric(mesh, d.lambda_at, d.nu, t, quadrature=rule)
+                seed = _forward(d, mesh.points)
+                res = relax(ShellEnergy(mesh, metric), seed, tol=1e-9, max_iter=400)
+                xs.append(res.x)
+                its.append(res.nit)
+                dist = meridian_distance(rigid_align(res.x, seed), d.psi_mm, -np.asarray(d.z_mm))
+                design_err.append(100 * dist.max() / 10.0)
+                print(t, rule, mesh.n_vertices, res.nit, design_err[-1], flush=True)
+            n = len(xs)
+            line = [f"| {t} | {rule} | " + " / ".join(f"{e:.3g}" for e in design_err)
+                    + f" | {np.polyfit(np.log(hs[:n]), np.log(design_err), 1)[0]:.2f} | "
+                    + " / ".join(map(str, its))]
+            if rule == "edges" and n == levels:
+                # discretisation error: distance from the finest nested solution, at the
+                # coarsest level's vertices (shared by every level)
+                n0 = meshes[0].n_vertices
+                disc = [100 * shape_error(x[:n0], xs[-1][:n0], 10.0).max_mm / 10.0 for x in xs[:-1]]
+                line.append(" / ".join(f"{e:.3g}" for e in disc)
+                            + f" | {np.polyfit(np.log(hs[:-1]), np.log(disc), 1)[0]:.2f} |")
+            else:
+                line.append(" | |")
+            lines.append(" | ".join(line))
+    counts = " / ".join(str(m.n_vertices) for m in meshes)
+    _append(_header("relax_tradeoff accuracy") + "Command: `python bench/relax_tradeoff.py accuracy`. "
+            "Sphere cap `disk sphere --radius 10 --curvature-radius 7`, nested meshes (h = 1.25 mm "
+            f"subdivided; vertices {counts}), tol 1e-9. 'design' = largest distance from the designed "
+            "sphere after the rigid alignment on the seed, % of R (includes the physical rim "
+            "boundary layer, ~0.12 % at t = 0.025 and ~1 % at t = 0.2); 'discretisation' = largest "
+            "distance from the finest level's solution at the coarsest level's vertices, % of R. "
+            "Slopes: np.polyfit(log h, log err). centroid = the metric sampled per face (before), "
+            "edges = edge-length (Regge) metric (after).\n\n"
+            "| t mm | metric | design error % per level | slope | Newton iterations | "
+            "discretisation error % | slope |\n|---|---|---|---|---|---|---|\n"
+            + "\n".join(lines) + "\n")
+
+
+def big(h: float = 0.134) -> None:
+    d = disk.design(disk.SphereCap(curvature_radius=7.0), 10.0)
+    sc, pv, wall, cpu, peak = _run(lambda hh, t: disk_scene(d, thickness=t, element_size=hh), h, 0.2, 1e-8)
+    r = pv.result
+    _append(_header("relax_tradeoff big") + "Command: `python bench/relax_tradeoff.py big`. Sphere cap, "
+            f"t = 0.2 mm, element {h} mm, tol 1e-8.\n\n| vertices | iterations | factorisations | "
+            "relax s | total s (with meshing and the estimate) | CPU s | peak traced MiB |\n"
+            f"|---|---|---|---|---|---|---|\n| {sc.mesh.n_vertices} | {r.nit} | {r.factorisations} | "
+            f"{r.wall_time_s:.1f} | {wall:.1f} | {cpu:.1f} | {peak:.0f} |\n")
 
 
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv)
+    mode = sys.argv[1] if len(sys.argv) > 1 else "tradeoff"
+    {"tradeoff": tradeoff, "accuracy": accuracy, "big": big}[mode]()

@@ -93,11 +93,13 @@ class NewtonLinearSolver:
             d = z + (rz / rz_old) * d
         return None
 
-    def solve(self, h, rhs: np.ndarray, shift: float = 0.0):
+    def solve(self, h, rhs: np.ndarray, shift: float = 0.0, *, inertia: bool = True):
         """Return ``(p, positive_definite)``; ``p`` is None if the matrix is singular.
 
         ``positive_definite`` is exact after a factorisation and "no negative
-        curvature met" after a CG solve.
+        curvature met" after a CG solve.  ``inertia=False`` (a matrix positive
+        semi-definite by construction, shifted) skips reading the pivots, which copies
+        the whole U factor out of SuperLU (~1 s at 20k vertices), and reports True.
         """
         mat = self._prepare(h, shift)
         rhs = np.array(rhs, dtype=np.float64)
@@ -120,7 +122,8 @@ class NewtonLinearSolver:
                 "(the process may use less than --max-memory says); use a larger --mesh-size "
                 "or --quality draft") from None
         self.factorisations += 1
-        definite = bool(np.all(lu.perm_r == lu.perm_c) and np.all(lu.U.diagonal() > 0))
+        definite = (not inertia) or bool(np.all(lu.perm_r == lu.perm_c)
+                                          and np.all(lu.U.diagonal() > 0))
         self._lu = lu if definite else None
         p = lu.solve(rhs)
         p[self.pinned] = 0.0

@@ -247,7 +247,7 @@ def relax(energy: ShellEnergy, x0: np.ndarray, *, tol: float = 1e-8, max_iter: i
                     hess = energy.evaluate(x, HessianProjection.CLAMP)[2]
                     continue
             else:
-                p, _ = linear.solve(hess, -g, 1e-10 * diag_scale)
+                p, _ = linear.solve(hess, -g, 1e-10 * diag_scale, inertia=False)
                 if p is None or not g @ p < 0:
                     p = -g.copy()         # steepest descent as the last resort
                     p[pinned] = 0.0

@@ -57,8 +57,8 @@ _UNLIMITED = 1 << 60
 DISK_MAP_BYTES_PER_PIXEL = 40.0
 #: Radial grid of a disk design: the chain, its inversion and report arrays (1000 B).
 DISK_BYTES_PER_SAMPLE = 1100.0
-#: An array cell's geometry, tips and report (6.9 kB).
-LAYOUT_BYTES_PER_CELL = 8000.0
+#: An array cell's geometry, tips and report (6.9 kB, 9.5 kB with the report).
+LAYOUT_BYTES_PER_CELL = 10_000.0
 #: Relaxation per mesh vertex at 10,000 vertices (the energy's per-face arrays, the
 #: sparse Hessian and its factorisation, ~76 kB measured), growing as vertices**0.05
 #: more for the factorisation's fill-in.
@@ -67,8 +67,8 @@ RELAX_FILL_EXPONENT = 0.05
 #: Reading a mask file to check it, per byte of file: parse, rings, union, interface
 #: segments (measured 56x for SVG, 60x GDSII, 17x DXF).
 READ_BYTES_PER_FILE_BYTE = {".svg": 70.0, ".gds": 75.0, ".dxf": 25.0}
-#: Reading a calibration CSV, per byte of file (17-20x measured).
-CSV_BYTES_PER_FILE_BYTE = 25.0
+#: Reading and fitting a calibration CSV, per byte of file (29x at 1e5 rows, 29x at 1e6).
+CSV_BYTES_PER_FILE_BYTE = 35.0
 
 _budget: contextvars.ContextVar[tuple[int, str] | None] = contextvars.ContextVar(
     "maskgen_memory_budget", default=None)

@@ -19,11 +19,12 @@ break both at their tips (docs/formats.md, "What a shop's DRC will flag").
 What the relief does to the physics is measured with the same machinery as the
 layout's own tips (:func:`maskgen.layout.find_tips`): every tip's Omega before and the
 sum of the tips of the relieved geometry within its relief zone after, and the
-curvature that fillets on the sheet edge bring in.  Inside a closed loop that misses
-the relief the sum of the vertex deficits is fixed by the loop (the discrete
-Gauss-Bonnet theorem, docs/physics.md §3.2), so a relieved interior tip keeps its
-Omega to rounding; a fillet on the sheet edge moves part of the edge's turning into
-the sheet and that part is reported as introduced.
+curvature that fillets on the sheet edge bring in.  The deficits (docs/physics.md
+§3.2) obey a discrete Gauss-Bonnet theorem: the stretch is linear on each face, so a
+face's k angles still add up to (k - 2) pi, and summed over the faces inside a closed
+loop the vertex deficits add up to what the loop's own angles fix.  A relief that the
+loop encloses therefore keeps the tip's Omega to rounding; a fillet on the sheet edge
+moves part of the edge's turning into the sheet, and that part is reported.
 """
 from __future__ import annotations
 

@@ -277,7 +277,7 @@ def relieve(layout: Layout, min_feature_um: float, *, tone: str = "lit-clear") -
         relieved = _fillet(region, radius, skip, "lit" if region_is_lit else "dark", corners)
         lit = relieved if region_is_lit else as_multipolygon(sheet.difference(relieved))
     lit = as_multipolygon(lit.intersection(sheet))
-    tips_after = find_tips(lit, sheet, base.material)
+    tips_after = find_tips(lit, sheet, base.material, director_rad=base.director_rad)
 
     # zones: every original tip (the split moves its halves d/2 away), widened to take
     # in the fillets at it, and every other fillet on its own

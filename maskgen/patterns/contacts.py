@@ -106,4 +106,5 @@ def split_contacts(layout: Layout, gap_mm: float) -> Layout | None:
         return None
     lit = union_cells(_cells(xs, ys, gamma, polarity, gap_mm))
     return dataclasses.replace(layout, lit=lit,
-                               tips=find_tips(lit, layout.sheet, layout.material))
+                               tips=find_tips(lit, layout.sheet, layout.material,
+                                              director_rad=layout.director_rad))

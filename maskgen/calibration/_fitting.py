@@ -384,9 +384,12 @@ def isotonic(y: np.ndarray, weights: np.ndarray, *, increasing: bool) -> np.ndar
 
 
 def isotonic_weights(sem: np.ndarray, mean: np.ndarray) -> np.ndarray:
-    """``1 / sem**2``, with exact (zero-error) bins weighted equally rather than infinitely."""
+    """``1 / sem**2`` up to a common factor (only ratios matter), with exact (zero-error)
+    bins weighted equally rather than infinitely; written as ``(s_max / sem)**2`` so that
+    readings of 1e-300 do not square to zero (a divide-by-zero warning on stderr)."""
     floor = 1e-12 * max(float(np.max(np.abs(mean))), 1e-300)
-    return 1.0 / np.maximum(sem, floor) ** 2
+    s = np.maximum(sem, floor)
+    return (float(np.max(s)) / s) ** 2
 
 
 def solve_increasing(f: Callable[[np.ndarray], np.ndarray],

@@ -141,6 +141,7 @@ PROJECTOR_CSV = {
     "dark": "grey,intensity_mw_cm2\n0,0\n64,0\n128,0\n192,0\n255,0\n",
     "negative_grey": "grey,intensity_mw_cm2\n-1,0\n64,1\n128,2\n192,3\n255,4\n",
     "fractional_grey": "grey,intensity_mw_cm2\n0.5,0\n64,1\n128,2\n192,3\n255,4\n",
+    "nanowatts": "grey,intensity_mw_cm2\n" + "".join(f"{g},{g * 1e-300}\n" for g in range(0, 256, 32)),
 }
 
 

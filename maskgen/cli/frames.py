@@ -169,7 +169,10 @@ def build_setup(spec, device_text, geometry, calibration_text, flat, flat_smooth
         response, units = cal.response, "mW/cm2"
         prov["calibration"] = {"source": cal_source, "sha256": cal_sha,
                                "response": "projector" if cal.projector is not None else
-                               "linear, full scale at the top of the material range"}
+                               "linear, full scale at the top of the material range",
+                               "warnings": list(cal.warnings)}
+        for w in cal.warnings:  # e.g. a non-monotone curve accepted with --allow-non-monotone
+            click.echo(f"warning: {w}")
     else:
         response, units = LinearResponse(1.0), "relative"
         prov["calibration"] = {"source": None, "response": "linear; intensities relative to full on "

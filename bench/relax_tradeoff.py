@@ -12,6 +12,8 @@
                                              sphere in the thin limit and the
                                              discretisation error at t/R = 0.02, with the
                                              observed order polyfit(log h, log err);
+``python bench/relax_tradeoff.py thickness``  t -> 0 at a fixed mesh (discretisation or
+                                             physics?);
 ``python bench/relax_tradeoff.py big``        one ~20k-vertex sphere cap.
 
 Each appends a dated section to bench/RESULTS.md.
@@ -86,32 +88,32 @@ def _run(make, h, t, tol):
     return sc, pv, time.perf_counter() - wall0, time.process_time() - cpu0, peak
 
 
-def tradeoff(budget_s: float = 60.0) -> None:
-    rows = []
+def tradeoff(budget_s: float = 60.0, only: tuple[str, ...] = ()) -> None:
+    """The table, a row appended to bench/RESULTS.md as each run ends."""
+    head = ("| scene | quality | vertices | iterations | factorisations | wall s | CPU s | peak MiB "
+            "| status | shape error % L | estimate % L |\n|---|---|---|---|---|---|---|---|---|---|---|")
+    _append(_header("relax_tradeoff") + "Command: `python bench/relax_tradeoff.py` (or `... tradeoff "
+            "SCENE...` for some scenes). t = 0.02 L; element size = preset fraction x L (draft 1/8, "
+            "normal 1/16, fine 1/32); disks on nested meshes (the estimate: Richardson against the "
+            "mesh each subdivides, p = 1); shape error: vertex distance after rigid alignment from "
+            "the designed surface (disks) or the isometry (cone, anti-cone, array: the pyramid or "
+            "saddle, which the relaxed sheet leaves by design; the bi-strip has none). Wall includes "
+            "meshing, metric, relaxation and the estimate's coarse relaxation. Finer presets of a "
+            f"scene are skipped once a run exceeds {budget_s:g} s.\n\n{head}\n")
     for name, make, length in scenes():
+        if only and name not in only:
+            continue
         for quality in (Quality.DRAFT, Quality.NORMAL, Quality.FINE):
             frac, tol = PRESETS[quality]
             sc, pv, wall, cpu, peak = _run(make, frac * length, 0.02 * length, tol)
             m = measure(pv)
             err = m.get("shape_error_relative", math.nan)
             est = pv.estimate.max_relative if pv.estimate is not None else math.nan
-            rows.append((name, quality.value, sc.mesh.n_vertices, pv.result.nit,
-                         pv.result.factorisations, wall, cpu, peak, pv.result.status.value,
-                         100 * err, 100 * est))
-            print(rows[-1], flush=True)
+            _append(f"| {name} | {quality.value} | {sc.mesh.n_vertices} | {pv.result.nit} | "
+                    f"{pv.result.factorisations} | {wall:.2f} | {cpu:.2f} | {peak:.0f} | "
+                    f"{pv.result.status.value} | {100 * err:.3g} | {100 * est:.3g} |\n")
             if wall > budget_s:
                 break
-    head = ("| scene | quality | vertices | iterations | factorisations | wall s | CPU s | peak MiB "
-            "| status | shape error % L | estimate % L |\n|---|---|---|---|---|---|---|---|---|---|---|")
-    body = "\n".join(f"| {a} | {b} | {c} | {d} | {e} | {f:.2f} | {g:.2f} | {h:.0f} | {i} | {j:.3g} | {k:.3g} |"
-                     for a, b, c, d, e, f, g, h, i, j, k in rows)
-    _append(_header("relax_tradeoff") + "Command: `python bench/relax_tradeoff.py`. t = 0.02 L; "
-            "element size = preset fraction x L (draft 1/8, normal 1/16, fine 1/32); disks on "
-            "nested meshes (the estimate: Richardson against the mesh each subdivides, p = 1); "
-            "shape error: vertex distance after rigid alignment from the designed surface (disks) "
-            "or the isometry (cone, anti-cone, array; the bi-strip has none). Wall includes meshing, "
-            "metric, relaxation and the estimate's coarse relaxation. Finer presets of a scene "
-            f"are skipped once a run exceeds {budget_s:g} s.\n\n{head}\n{body}\n")
 
 
 def _forward(design, points):
@@ -172,6 +174,26 @@ def accuracy(levels: int = 4) -> None:
             + "\n".join(lines) + "\n")
 
 
+def thickness() -> None:
+    """t -> 0 at a fixed mesh: a discretisation error does not shrink, a physical one does."""
+    d = disk.design(disk.SphereCap(curvature_radius=7.0), 10.0)
+    mesh = mesh_disk(10.0, size=1.25, center_size=1.25 / 3, levels=0)
+    seed = _forward(d, mesh.points)
+    rows = []
+    for rule in ("centroid", "edges"):
+        for t in (0.025, 0.0125, 0.00625):
+            metric = azimuthal_metric(mesh, d.lambda_at, d.nu, t, quadrature=rule)
+            res = relax(ShellEnergy(mesh, metric), seed, tol=1e-9, max_iter=400)
+            dist = meridian_distance(rigid_align(res.x, seed), d.psi_mm, -np.asarray(d.z_mm))
+            rows.append(f"| {rule} | {t} | {res.nit} | {100 * dist.max() / 10:.3g} |")
+            print(rows[-1], flush=True)
+    _append(_header("relax_tradeoff thickness") + "Command: `python bench/relax_tradeoff.py thickness`. "
+            f"Sphere cap R = 10 mm, A = 7 mm, one {mesh.n_vertices}-vertex mesh (h = 1.25 mm), the "
+            "thickness halved twice: largest distance from the designed sphere after rigid "
+            "alignment, % of R.\n\n| metric | t mm | iterations | design error % |\n|---|---|---|---|\n"
+            + "\n".join(rows) + "\n")
+
+
 def big(h: float = 0.134) -> None:
     d = disk.design(disk.SphereCap(curvature_radius=7.0), 10.0)
     sc, pv, wall, cpu, peak = _run(lambda hh, t: disk_scene(d, thickness=t, element_size=hh), h, 0.2, 1e-8)
@@ -185,4 +207,9 @@ def big(h: float = 0.134) -> None:
 
 if __name__ == "__main__":
     mode = sys.argv[1] if len(sys.argv) > 1 else "tradeoff"
-    {"tradeoff": tradeoff, "accuracy": accuracy, "big": big}[mode]()
+    if mode == "tradeoff":   # BUDGET_S=... sets the time past which finer presets are skipped
+        import os
+
+        tradeoff(float(os.environ.get("BUDGET_S", 60)), only=tuple(sys.argv[2:]))
+    else:
+        {"accuracy": accuracy, "big": big, "thickness": thickness}[mode]()

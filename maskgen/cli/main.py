@@ -110,19 +110,36 @@ def cli(ctx, max_memory) -> None:
     ctx.with_resource(memory_budget(max_memory))
 
 
+#: Commands imported when first asked for (name -> module, attribute): a command pays only
+#: for its own imports (the calibration and disk modules pull in scipy, about 0.3 s).
+LAZY_COMMANDS = {name: (f"maskgen.cli.{name}", name) for name in
+                 ("check", "build", "calibrate", "disk", "projector", "frames", "relax", "templates")}
+
+
+def _lazy_list(self, ctx):
+    return sorted(set(click.Group.list_commands(self, ctx)) | set(LAZY_COMMANDS))
+
+
+def _lazy_get(self, ctx, name):
+    command = click.Group.get_command(self, ctx, name)
+    if command is None and name in LAZY_COMMANDS:
+        import importlib
+
+        module, attribute = LAZY_COMMANDS[name]
+        command = getattr(importlib.import_module(module), attribute)
+        self.add_command(command, name)
+    return command
+
+
+MaskgenGroup.list_commands = _lazy_list
+MaskgenGroup.get_command = _lazy_get
+
+
 def _register() -> None:
-    from maskgen.cli import build, calibrate, check, disk, frames, patterns, projector, relax, templates
+    from maskgen.cli import patterns
 
     for command in patterns.commands():
         cli.add_command(command)
-    cli.add_command(check.check)
-    cli.add_command(build.build)
-    cli.add_command(calibrate.calibrate)
-    cli.add_command(disk.disk)
-    cli.add_command(projector.projector)
-    cli.add_command(frames.frames)
-    cli.add_command(relax.relax)
-    cli.add_command(templates.templates)
 
 
 _register()

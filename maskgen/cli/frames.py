@@ -127,7 +127,7 @@ def build_setup(spec, device_text, geometry, calibration_text, flat, flat_smooth
     """Device, homography, response, flat field and frame options for a run (+ provenance)."""
     from maskgen.calibration.response import LinearResponse
     from maskgen.calibration.sources import load_calibration
-    from maskgen.cli.projector import read_image
+    from maskgen.projector.images import read_image
     from maskgen.projector.devices import resolve_device
     from maskgen.projector.flatfield import flat_from_native, flat_from_photo
     from maskgen.projector.geometry import Homography
@@ -346,7 +346,7 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
         if camera is None or photo_path is None:
             raise click.UsageError("--preview needs --geometry from a camera calibration (and its "
                                    "photo, or --photo)")
-        from maskgen.cli.projector import read_image
+        from maskgen.projector.images import read_image
 
         photo_img = read_image(photo_path, "--photo")
     prepared = []

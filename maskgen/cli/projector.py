@@ -13,26 +13,12 @@ from PIL import Image, PngImagePlugin
 
 from maskgen.errors import FileFormatError
 from maskgen.fileio import atomic_write, check_writable
+from maskgen.projector.images import read_image  # noqa: F401  (used below; kept importable here)
 
 BOARD_KIND = "maskgen-projector-checkerboard"
 
 
 from maskgen.projector.devices import devices_folder, resolve_device  # noqa: E402, F401
-
-
-def read_image(path: str | Path, what: str) -> np.ndarray:
-    """An image file as an array (grey, RGB or 16-bit), with one-line errors."""
-    path = Path(path)
-    if not path.exists():
-        raise FileFormatError(f"{what} {path}: no such file")
-    try:
-        with Image.open(path) as image:
-            image.load()
-            if image.mode in ("I;16", "I;16B", "I;16L", "I", "F"):
-                return np.asarray(image, dtype=np.float64)
-            return np.asarray(image.convert("RGB" if image.mode in ("RGB", "RGBA", "P") else "L"))
-    except (OSError, ValueError) as exc:
-        raise FileFormatError(f"{what} {path}: not a readable image ({exc})") from None
 
 
 def parse_corners(text: str, option: str = "--corners") -> tuple[int, int]:

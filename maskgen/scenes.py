@@ -19,6 +19,7 @@ import numpy as np
 
 from maskgen.errors import MaskgenError
 from maskgen.layout import Layout
+from maskgen.registry import Registry
 from maskgen.patterns.registry import find_pattern
 from maskgen.relax import ShellEnergy, relax
 from maskgen.relax.estimate import richardson_estimate, rigid_align, shape_error
@@ -527,25 +528,19 @@ class ShapeFormat:
     description: str = ""
 
 
-_SHAPE_FORMATS: dict[str, ShapeFormat] = {}
+_SHAPE_FORMATS: Registry[ShapeFormat] = Registry("shape format")
 
 
 def register_shape_format(fmt: ShapeFormat) -> ShapeFormat:
-    if fmt.name in _SHAPE_FORMATS:
-        raise ValueError(f"shape format {fmt.name!r} is registered already")
-    _SHAPE_FORMATS[fmt.name] = fmt
-    return fmt
+    return _SHAPE_FORMATS.add(fmt)
 
 
 def shape_formats() -> tuple[ShapeFormat, ...]:
-    return tuple(_SHAPE_FORMATS.values())
+    return _SHAPE_FORMATS.values()
 
 
 def get_shape_format(name: str) -> ShapeFormat:
-    try:
-        return _SHAPE_FORMATS[name]
-    except KeyError:
-        raise MaskgenError(f"shape format {name!r} must be one of {', '.join(_SHAPE_FORMATS)}") from None
+    return _SHAPE_FORMATS.get(name)
 
 
 def shape_format_for(path) -> ShapeFormat:

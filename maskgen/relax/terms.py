@@ -23,6 +23,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable
 
+from maskgen.registry import Registry
+
 
 @dataclass(frozen=True)
 class TermSpec:
@@ -33,20 +35,17 @@ class TermSpec:
     description: str = ""
 
 
-_TERMS: dict[str, TermSpec] = {}
+_TERMS: Registry[TermSpec] = Registry("energy term")
 
 
 def register_term(spec: TermSpec) -> TermSpec:
-    if spec.name in _TERMS:
-        raise ValueError(f"energy term {spec.name!r} is registered already")
-    _TERMS[spec.name] = spec
-    return spec
+    return _TERMS.add(spec)
 
 
 def term_specs() -> tuple[TermSpec, ...]:
     """Registered terms in registration order (the order they are summed in)."""
-    return tuple(_TERMS.values())
+    return _TERMS.values()
 
 
 def term_names() -> tuple[str, ...]:
-    return tuple(_TERMS)
+    return _TERMS.names()

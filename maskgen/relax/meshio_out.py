@@ -4,7 +4,9 @@ OBJ: ``v x y z`` (deformed, mm), ``vt X Y`` (the reference position, mm -- not a
 [0, 1] texture coordinate), ``f a/a b/b c/c``; scalar fields as comments.
 PLY (binary little-endian): vertex properties ``x y z`` (deformed), ``ref_x ref_y``
 (reference, mm), ``gauss_curvature`` (1/mm^2, NaN on the boundary), ``energy_density``
-(energy per reference area); faces as uchar-counted int lists.
+(energy per reference area); faces as uchar-counted int lists.  Property types use
+the original PLY names (``double``, ``int``, ``uchar``, Turk 1994), the only ones
+every reader knows (meshio and older tools refuse ``float64`` / ``int32`` / ``uint8``).
 """
 from __future__ import annotations
 
@@ -39,15 +41,18 @@ def read_obj(data: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.array(v), np.array(vt), np.array(f, dtype=np.int64)
 
 
+#: Vertex properties of the PLY file, in order (all ``double``).
+_VERTEX_PROPERTIES = ("x", "y", "z", "ref_x", "ref_y", "gauss_curvature", "energy_density")
+
+
 def ply_bytes(x: np.ndarray, mesh, gauss: np.ndarray, energy_density: np.ndarray,
               comment: str = "") -> bytes:
     n, m = len(x), len(mesh.faces)
     comments = "".join(f"comment {line}\n" for line in comment.splitlines())
     head = ("ply\nformat binary_little_endian 1.0\n" + comments
-            + f"element vertex {n}\nproperty float64 x\nproperty float64 y\nproperty float64 z\n"
-              "property float64 ref_x\nproperty float64 ref_y\nproperty float64 gauss_curvature\n"
-              "property float64 energy_density\n"
-              f"element face {m}\nproperty list uint8 int32 vertex_indices\nend_header\n")
+            + f"element vertex {n}\n"
+            + "".join(f"property double {name}\n" for name in _VERTEX_PROPERTIES)
+            + f"element face {m}\nproperty list uchar int vertex_indices\nend_header\n")
     vert = np.zeros(n, dtype=[("x", "<f8"), ("y", "<f8"), ("z", "<f8"), ("rx", "<f8"), ("ry", "<f8"),
                               ("k", "<f8"), ("e", "<f8")])
     vert["x"], vert["y"], vert["z"] = x.T
@@ -64,7 +69,7 @@ def read_ply(data: bytes) -> dict:
     header = data[:end].decode("ascii").splitlines()
     n = int(next(l for l in header if l.startswith("element vertex")).split()[-1])
     m = int(next(l for l in header if l.startswith("element face")).split()[-1])
-    vdt = np.dtype([(k, "<f8") for k in ("x", "y", "z", "ref_x", "ref_y", "gauss_curvature", "energy_density")])
+    vdt = np.dtype([(k, "<f8") for k in _VERTEX_PROPERTIES])
     vert = np.frombuffer(data, dtype=vdt, count=n, offset=end)
     face = np.frombuffer(data, dtype=[("n", "u1"), ("i", "<i4", (3,))], count=m, offset=end + n * vdt.itemsize)
     return {"vertices": vert, "faces": face["i"].astype(np.int64)}

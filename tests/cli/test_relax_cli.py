@@ -29,6 +29,25 @@ def test_relax_cone_all_outputs_and_report(run):
     assert Image.open("c.png").size[0] > 100
 
 
+def test_ply_reads_in_meshio(tmp_path):
+    # standard PLY type names (double, int, uchar): meshio refuses float64/int32/uint8
+    meshio = pytest.importorskip("meshio")
+    from maskgen.relax.mesh import mesh_disk
+    from maskgen.relax.meshio_out import ply_bytes
+
+    mesh = mesh_disk(5.0, size=2.0, levels=0)
+    x = np.column_stack([mesh.points * 0.9, np.hypot(*mesh.points.T)])
+    gauss = np.linspace(0.0, 1.0, mesh.n_vertices)
+    path = tmp_path / "s.ply"
+    path.write_bytes(ply_bytes(x, mesh, gauss, 2 * gauss, "scene: disk\nline two"))
+    read = meshio.read(path)
+    np.testing.assert_array_equal(read.points, x)
+    np.testing.assert_array_equal(read.cells_dict["triangle"], mesh.faces)
+    np.testing.assert_array_equal(read.point_data["ref_x"], mesh.points[:, 0])
+    np.testing.assert_array_equal(read.point_data["ref_y"], mesh.points[:, 1])
+    np.testing.assert_array_equal(read.point_data["gauss_curvature"], gauss)
+
+
 def test_relax_disk_and_isometry_model(run):
     res = run("relax", "--model", "isometry", "--quality", "draft", "--out", "s.ply", "--report",
               "disk", "sphere", "--radius", 10, "--curvature-radius", 7)

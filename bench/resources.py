@@ -41,12 +41,121 @@ CASES = [
     ("check array 100 x 100 SVG", "check a100.svg"),
     ("check array 100 x 100 DXF", "check a100.dxf"),
     ("calibrate 1e5 rows", "calibrate material rows1e5.csv --out c.json"),
+    # commands bounded by their ranges (no step large enough to estimate): the peak at the caps
+    ("cone", "cone --lambda 0.8 --size 20 --out p.svg --out p.png"),
+    ("anticone", "anticone --lambda 0.8 --size 20 --out p.svg"),
+    ("bistrip 10,000 teeth (the cap)", "bistrip --height 10 --pitch 0.001 --out p.svg --force"),
+    ("build array template", "build array --out p.svg --force"),
+    ("snap 10,000 teeth (the cap)", "snap --input curve.csv --tooth 0.0025 --out p.svg --force"),
+    ("snap 1e6-row curve CSV", "snap --input big.csv --tooth 0.01 --out p.svg --force"),
+    ("templates", "templates"),
+    # projector frames: designs that fill most of the field, so the whole-grid estimate binds
+    ("frames 3-step sequence, LCR4500 bit-planes",
+     "frames {T}/sequences/three-shapes.toml --out fr --force"),
+    ("frames LCR4500 dithered cone", "frames {T}/cone.toml --device lcr4500 --mode dither --exposure 60 "
+     "--set size=26 --out fr --force"),
+    ("frames 4K on/off cone", "frames {T}/cone.toml --device generic-4k --exposure 60 --set size=26 "
+     "--out fr --force"),
+    ("frames 4K on/off, full field", "frames {T}/bistrip.toml --device generic-4k --exposure 60 "
+     "--set width=46 --set height=26 --out fr --force"),
+    ("frames 4K grey disk", "frames {T}/disk/fig5a-ii-sphere.toml --device generic-4k --exposure 1200 "
+     "--set radius=13 --set curvature_radius=9.1 --out fr --force"),
+    ("frames 4096^2 grey disk, 78 % of the field", "frames {T}/disk/fig5a-ii-sphere.toml --device sq.toml "
+     "--exposure 1200 --set radius=25 --set curvature_radius=17.5 --out fr --force"),
+    ("frames 4K 3-step full-field sequence, grey", "frames seq4k.toml --out fr --force"),
+    ("frames 4K-DMD 3-step sequence, 8 bit-planes", "frames seqdmd.toml --out fr --force"),
+    ("frames 4K-DMD 3-step sequence, dithered", "frames seqdmd.toml --mode dither --out fr --force"),
+    ("frames 8K on/off cone", "frames {T}/cone.toml --device dev8k.toml --exposure 60 --set size=26 "
+     "--out fr --force"),
+    ("projector checkerboard 8K", "projector checkerboard --device dev8k.toml --out b.png --force"),
+    ("projector calibrate, 3 RGB photos of 5.9 Mpx", "projector calibrate --device cam.toml --board "
+     "board.png --photo shot.png --photo shot2.png --target target.png --target-square 2.5 --out g.json --force"),
 ]
 
 
-def _prepare(folder: Path) -> None:
-    """Inputs the check and calibrate cases read."""
+ROOT = Path(__file__).resolve().parents[1]
+#: An 8K orthogonal video projector with the 4K profile's field (MAX_MIRRORS' size).
+DEV8K = """name = "bench 8K"
+width_px = 7680
+height_px = 4320
+pixel_layout = "orthogonal"
+pitch_um = 5.4
+bit_depths = [8]
+packing = "grey"
+max_exposure_us = 3600000000
+min_exposure_us = 16667
+frame_rate_hz = 60.0
+mm_per_px = 0.00625
+"""
+
+#: Three designs that fill the 4K field (a 46 x 26 mm strip, a 26 mm grey disk, a strip).
+SEQ4K = """device = "generic-4k"
+calibration = "demo"
+mode = "grey"
+[[step]]
+name = "a"
+design = "{T}/bistrip.toml"
+set = {{ width = 46.0, height = 26.0 }}
+exposure_s = 60.0
+wait_s = 10.0
+[[step]]
+name = "b"
+design = "{T}/disk/fig5a-ii-sphere.toml"
+set = {{ radius = 13.0, curvature_radius = 9.1 }}
+exposure_s = 1200.0
+reset_s = 5.0
+[[step]]
+name = "c"
+design = "{T}/bistrip.toml"
+set = {{ width = 46.0, height = 26.0, lambda = 0.7 }}
+exposure_s = 60.0
+"""
+
+
+def _prepare_projector(folder: Path) -> None:
+    """Device profiles (8K, 4096^2, a 4K DMD) and sequences; synthetic camera photos (tests/projector/conftest's
+    rig, rendered at 640 x 480 and enlarged to 2800 x 2100 px) of a board (twice) and a target."""
     import numpy as np
+    from PIL import Image
+
+    sys.path.insert(0, str(ROOT))
+    from tests.cli.test_projector_cli import write_profile
+    from tests.projector.conftest import projected_radiance, render_camera, setup, target_radiance
+
+    (folder / "dev8k.toml").write_text(DEV8K)
+    (folder / "sq.toml").write_text(DEV8K.replace("7680", "4096").replace("4320", "4096")
+                                    .replace("0.00625", "0.0125"))
+    (folder / "dmd4k.toml").write_text(DEV8K.replace("7680", "3840").replace("4320", "2160")
+                                       .replace("0.00625", "0.0125").replace('"grey"', '"rgb24"')
+                                       .replace("[8]", "[1, 2, 3, 4, 5, 6, 7, 8]")
+                                       .replace("16667", "235").replace("3600000000", "2000000"))
+    (folder / "seq4k.toml").write_text(SEQ4K.format(T=ROOT / "templates"))
+    (folder / "seqdmd.toml").write_text(SEQ4K.format(T=ROOT / "templates").replace(
+        '"generic-4k"', '"dmd4k.toml"').replace('"grey"', '"bitplanes"'))
+    dev, grid, mm_to_px, mm_to_cam = setup("orthogonal", 320, 240)
+    write_profile(folder / "cam.toml", 320, 240, "orthogonal")
+    subprocess.run([sys.executable, "-m", "maskgen", "projector", "checkerboard", "--device", "cam.toml",
+                    "--out", "board.png"], cwd=folder, check=True, capture_output=True)
+    frame = np.asarray(Image.open(folder / "board.png"))
+    radiance = projected_radiance(grid, frame, mm_to_px)
+    shots = [render_camera(radiance, mm_to_cam, noise=0.02, seed=seed) for seed in (3, 5)]
+    target = render_camera(target_radiance(9, 6, 2.5), mm_to_cam, noise=0.02, seed=4)
+    for name, img in (("shot.png", shots[0]), ("shot2.png", shots[1]), ("target.png", target)):
+        big = Image.fromarray(img).convert("RGB")  # 640 x 480 -> 2800 x 2100, RGB
+        big.resize((2800, big.height * 2800 // big.width), Image.BICUBIC).save(folder / name)
+
+
+def _prepare(folder: Path) -> None:
+    """Inputs the check, calibrate, snap and projector cases read."""
+    import numpy as np
+
+    _prepare_projector(folder)
+    t = np.linspace(0, 1, 2000)
+    np.savetxt(folder / "curve.csv", np.column_stack([20 * t - 10, 3 * np.sin(6 * t)]),
+               delimiter=",", fmt="%.6f")
+    t = np.linspace(0, 1, 1_000_000)
+    np.savetxt(folder / "big.csv", np.column_stack([20 * t - 10, 3 * np.sin(6 * t)]),
+               delimiter=",", fmt="%.6f")
 
     subprocess.run([sys.executable, "-m", "maskgen", "array", "--nx", "100", "--ny", "100",
                     "--out", "a100.svg", "--out", "a100.dxf"], cwd=folder, check=True,
@@ -62,13 +171,14 @@ def _prepare(folder: Path) -> None:
 def run_case(args: str, folder: Path) -> dict:
     log = folder / "estimates.jsonl"
     log.unlink(missing_ok=True)
-    for p in folder.glob("[dar].*"):
+    for p in folder.glob("[dargp].*"):
         p.unlink()
     for p in folder.glob("c.json"):
         p.unlink()
     env = {**os.environ, "MASKGEN_RESOURCE_LOG": str(log)}
     start = time.perf_counter()
-    proc = subprocess.Popen([sys.executable, "-m", "maskgen", *args.split()], cwd=folder, env=env,
+    argv = args.replace("{T}", str(ROOT / "templates")).split()
+    proc = subprocess.Popen([sys.executable, "-m", "maskgen", *argv], cwd=folder, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - start
@@ -93,12 +203,16 @@ def table(rows) -> str:
 
 
 def main() -> None:
-    argparse.ArgumentParser(description=__doc__.split("\n")[0]).parse_args()
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--only", default="", help="run the cases whose label contains this text")
+    only = parser.parse_args().only
     rows = []
     with tempfile.TemporaryDirectory(prefix="maskgen-bench-resources-") as tmp:
         folder = Path(tmp)
         _prepare(folder)
         for label, args in CASES:
+            if only not in label:
+                continue
             r = run_case(args, folder)
             rows.append((label, args, r))
             print(f"{label}: estimate {r['estimate']}, peak {r['peak']}, {r['wall']:.1f} s "

@@ -69,6 +69,33 @@ RELAX_FILL_EXPONENT = 0.05
 READ_BYTES_PER_FILE_BYTE = {".svg": 70.0, ".gds": 75.0, ".dxf": 25.0}
 #: Reading and fitting a calibration CSV, per byte of file (29x at 1e5 rows, 29x at 1e6).
 CSV_BYTES_PER_FILE_BYTE = 35.0
+#: Reading a snap curve CSV, per byte of file (14x at 1e6 rows).
+CURVE_CSV_BYTES_PER_FILE_BYTE = 18.0
+#: Projector frames (``maskgen frames``), per native mirror of the device (measured with
+#: designs filling the field: 40 B on/off, 49 B grey at 78 % of a square field; 81 B for
+#: three steps of a 4K sequence, 96 B dithered, 141 B as 8-bit bit-planes):
+#: rendering one on/off step (the window's coverage, the stages' buffers, the checks),
+#: and one grey-scale step (its supersampled means too);
+FRAME_RENDER_BYTES_PER_MIRROR = 44.0
+FRAME_GREY_RENDER_BYTES_PER_MIRROR = 64.0
+#: every rendered step, kept until it is written (levels, coverage, target, delivered);
+FRAME_KEPT_BYTES_PER_MIRROR = 26.0
+#: every pattern kept for packing (a bit-plane, a dithered or reset pattern: bool);
+FRAME_PATTERN_BYTES_PER_MIRROR = 1.0
+#: the dose check of one step (masks, erosion, float32 deviations), dithered frames
+#: averaged over tiles with float64 temporaries of the whole box;
+FRAME_DOSE_BYTES_PER_MIRROR = 16.0
+FRAME_DOSE_DITHERED_BYTES_PER_MIRROR = 40.0
+#: packing one image: its patterns stacked, the RGB image and Pillow's copy and encoder.
+FRAME_PACK_BYTES_PER_MIRROR = 10.0
+#: A checkerboard frame (``maskgen projector checkerboard``): the frame, its bands, PNG.
+BOARD_BYTES_PER_MIRROR = 6.0
+#: A photo read for registration, a flat field or a preview: its decoded array (times
+#: this factor: grey copies) is kept, and the one worked on adds per pixel grey
+#: conversions and OpenCV's detection and refinement buffers (two RGB photos of
+#: 3 and 12 Mpx each: 30 B per pixel in all).
+PHOTO_KEPT_FACTOR = 2.0
+PHOTO_WORK_BYTES_PER_PIXEL = 60.0
 
 _budget: contextvars.ContextVar[tuple[int, str] | None] = contextvars.ContextVar(
     "maskgen_memory_budget", default=None)
@@ -296,3 +323,70 @@ def require_file_read(path: str | os.PathLike, per_byte: float, what: str) -> No
         return
     require(f"{what} {os.fspath(path)} ({format_bytes(size)})", size * per_byte,
             "split the file")
+
+
+def frames_bytes(mirrors: float, grey_steps: "list[bool] | tuple[bool, ...]", patterns: int,
+                 patterns_per_image: int, *, dithered: bool = False) -> float:
+    """Memory a ``maskgen frames`` run adds, bytes.
+
+    Parameters
+    ----------
+    mirrors : float
+        Native mirrors (pixels) of the device.
+    grey_steps : sequence of bool
+        For each step in order, whether its design is grey-scale (each step is kept
+        once rendered, until the frames are written).
+    patterns : int
+        Patterns kept for packing besides the steps' own levels (bit-planes, dithered
+        and reset patterns).
+    patterns_per_image : int
+        Patterns stacked into one image (24 one-bit planes of an RGB image).
+    dithered : bool
+        Dithered frames (their dose check works on the whole box at once).
+
+    The peak is while a step renders with the steps before it kept, or while the dose
+    checks and packing run with every step and pattern kept.
+    """
+    m = max(float(mirrors), 1.0)
+    kept = FRAME_KEPT_BYTES_PER_MIRROR * m
+    steps = list(grey_steps) or [False]
+    rendering = max(kept * k + m * (FRAME_GREY_RENDER_BYTES_PER_MIRROR if grey else
+                                    FRAME_RENDER_BYTES_PER_MIRROR)
+                    for k, grey in enumerate(steps))
+    dose = FRAME_DOSE_DITHERED_BYTES_PER_MIRROR if dithered else FRAME_DOSE_BYTES_PER_MIRROR
+    pack = FRAME_PACK_BYTES_PER_MIRROR + patterns_per_image
+    writing = (kept * len(steps) + FRAME_PATTERN_BYTES_PER_MIRROR * m * patterns
+               + max(dose, pack) * m)
+    return max(rendering, writing)
+
+
+def image_size(path: str | os.PathLike) -> tuple[int, int] | None:
+    """``(pixels, bytes of the decoded array)`` of an image file from its header (nothing
+    decoded: 16-bit and float images are read as float64, colour as RGB, else 8-bit
+    grey, as :func:`maskgen.projector.images.read_image` does); None if unreadable."""
+    import warnings
+
+    try:
+        from PIL import Image
+
+        with warnings.catch_warnings():  # Pillow's bomb warning: this estimate decides
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            image = Image.open(path)
+        with image:
+            width, height = image.size
+            mode = image.mode
+    except Exception:  # not an image, or one Pillow refuses: its reader says so in one line
+        return None
+    pixels = int(width) * int(height)
+    per_pixel = 8 if mode in ("I;16", "I;16B", "I;16L", "I", "F") else \
+        3 if mode in ("RGB", "RGBA", "P") else 1
+    return pixels, pixels * per_pixel
+
+
+def photos_bytes(sizes: list[tuple[int, int]]) -> float:
+    """Memory photos of ``sizes`` (:func:`image_size`) add when all are kept and each is
+    worked on in turn (corner detection, flat-field warps, previews), bytes."""
+    if not sizes:
+        return 0.0
+    return (PHOTO_KEPT_FACTOR * sum(b for _, b in sizes)
+            + PHOTO_WORK_BYTES_PER_PIXEL * max(p for p, _ in sizes))

@@ -121,3 +121,41 @@ def test_disk_map_and_samples_are_guarded(tmp_path):
     r = _maskgen(tmp_path, *common, "--samples", 10_000_000)  # 9.7 GB and 103 s
     assert r.exit_code == 2 and "1000000" in r.stderr
     assert not Path(tmp_path / "d.png").exists()
+
+
+def test_frames_estimate_grows_with_steps_patterns_and_grey_designs():
+    one = resources.frames_bytes(1e6, [False], 0, 1)
+    assert resources.frames_bytes(1e6, [False, False, False], 0, 1) > one
+    assert resources.frames_bytes(1e6, [False], 8, 24) > one
+    assert resources.frames_bytes(1e6, [True], 0, 1) > one
+    assert resources.frames_bytes(2e6, [False], 0, 1) == pytest.approx(2 * one)
+
+
+def test_frames_on_a_large_device_are_refused_before_rendering(tmp_path):
+    # a 4K on/off frame: ~466 MiB estimated, ~340 MiB measured (bench/resources.py)
+    template = Path(__file__).resolve().parents[1] / "templates" / "cone.toml"
+    r = _maskgen(tmp_path, "--max-memory", _room(150), "frames", template, "--device", "generic-4k",
+                 "--exposure", 60, "--out", "fr")
+    assert r.exit_code == 2, r.output
+    (line,) = r.stderr.strip().splitlines()
+    assert "rendering 1 step(s) on the 3840 x 2160 px Generic 4K UHD projector needs about" in line
+    assert "use a device profile with fewer pixels" in line and "--max-memory" in line
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_photos_and_boards_are_refused_before_decoding(tmp_path):
+    from PIL import Image
+
+    Image.new("L", (6000, 6000)).save(tmp_path / "big.png")  # 36 Mpx: ~2.2 GB to work on
+    profile = tmp_path / "dev.toml"
+    profile.write_text((Path(__file__).resolve().parents[1] / "templates" / "devices" /
+                        "generic-4k.toml").read_text().replace("3840", "7680").replace("2160", "4320"))
+    r = _maskgen(tmp_path, "--max-memory", _room(100), "projector", "calibrate", "--device", profile,
+                 "--board", "big.png", "--photo", "big.png", "--camera-mm-per-px", 0.01, "--out", "g.json")
+    assert r.exit_code == 2, r.output
+    (line,) = r.stderr.strip().splitlines()
+    assert "reading 1 photo(s) (36 Mpx" in line and "fewer pixels" in line
+    r = _maskgen(tmp_path, "--max-memory", _room(100), "projector", "checkerboard", "--device", profile,
+                 "--out", "b.png")
+    assert r.exit_code == 2 and "a 7680 x 4320 px checkerboard frame needs about" in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["big.png", "dev.toml"]

@@ -309,7 +309,7 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
     return_freed_memory()  # frame-sized temporaries: keep resident memory at what is live
     from maskgen.cli.progress import FrameProgress
     from maskgen.projector.manifest import Manifest, pack_images, schedule
-    from maskgen.projector.sequence import prepare_step, read_sequence
+    from maskgen.projector.sequence import prepare_step, read_sequence, require_memory
 
     if led is not None and not led.strip():
         raise click.UsageError(f"--led {led!r} must be a non-empty light-source name")
@@ -349,6 +349,7 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
         from maskgen.projector.images import read_image
 
         photo_img = read_image(photo_path, "--photo")
+    require_memory(setup, spec.steps, [d for d, _ in loaded])  # before the first frame is rendered
     prepared = []
     progress = FrameProgress()  # stderr: step lines, and progress of frames over 2 s
     try:

@@ -109,6 +109,11 @@ def checkerboard(device, corners, square_px, position, offset, out, force):
     out = check_writable(out, force)
     dev = resolve_device(device)
     board = projector_board(dev.grid, nx, ny, square_px, position=position, offset_px=(dx, dy))
+    from maskgen.resources import BOARD_BYTES_PER_MIRROR, require
+
+    require(f"a {dev.width_px} x {dev.height_px} px checkerboard frame",
+            BOARD_BYTES_PER_MIRROR * dev.width_px * dev.height_px,
+            "use a device profile with fewer pixels")
     frame = board_frame(dev.grid, board)
     meta = {"kind": BOARD_KIND, "maskgen_version": __version__, "device": device_id(dev),
             "board_px": board.describe(), "corners_px": board.corners().tolist(),
@@ -263,6 +268,9 @@ def calibrate(ctx, device, boards, photos, targets, lens_targets, target_corners
     out = check_writable(out, force)
     dev = resolve_device(device)
     target_board = Checkerboard(tx, ty, float(target_square_mm)) if target_square_mm else None
+    from maskgen.projector.images import require_images
+
+    require_images([p for _, p in pairs_bp] + list(targets) + list(lens_targets))
     board_cache: dict = {}
     shots = []
     for board_png, photo in pairs_bp:

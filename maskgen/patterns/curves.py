@@ -37,6 +37,9 @@ def parse_points(text: str) -> np.ndarray:
 
 def read_curve_csv(path: Path) -> np.ndarray:
     """x,y columns (mm) from a CSV with or without a header (``;`` and decimal commas too)."""
+    from maskgen import resources
+
+    resources.require_file_read(path, resources.CURVE_CSV_BYTES_PER_FILE_BYTE, "reading")
     try:
         raw = Path(path).read_bytes()
     except OSError as exc:

@@ -101,7 +101,8 @@ def project(source, *, device: str, exposure_s: float | None = None,
     from maskgen.projector.dose import step_doses
     from maskgen.projector.geometry import Homography
     from maskgen.projector.manifest import Manifest, pack_images, schedule
-    from maskgen.projector.sequence import Setup, StepSpec, parse_step, prepare_step, resolve_mode
+    from maskgen.projector.sequence import (Setup, StepSpec, parse_step, prepare_step, require_memory,
+                                           resolve_mode)
 
     dev = resolve_device(device) if isinstance(device, str) else device
     if isinstance(calibration, (str, Path)):
@@ -120,6 +121,7 @@ def project(source, *, device: str, exposure_s: float | None = None,
         if value is not None:
             step[key] = value
     spec: StepSpec = parse_step(step, 0, "project")
+    require_memory(setup, [spec], [design])
     prepared = prepare_step(setup, spec, design)
     blocks = schedule([prepared], setup)
     dose = step_doses([prepared], blocks, setup)[0]

@@ -44,7 +44,7 @@ from maskgen.projector.designs import ExposureDesign
 from maskgen.projector.devices import Device, ExposureError, Packing
 from maskgen.projector.dose import FrameMode, LevelModel, level_model
 from maskgen.projector.flatfield import FlatField
-from maskgen.projector.frames import (Frame, FrameOptions, Progress, finish, in_window,
+from maskgen.projector.frames import (Frame, FrameOptions, Progress, Quantiser, finish, in_window,
                                       usable_maximum, warp)
 from maskgen.projector.geometry import Homography
 
@@ -291,6 +291,42 @@ def resolve_mode(device: Device, mode: str | None, bits: int | None, dither: str
         raise ExposureError("mode 'dither' needs dither 'ordered' or 'diffusion'")
     options = FrameOptions(bits=b, dither=d, supersample=supersample if supersample is not None else 3)
     return m, options
+
+
+def require_memory(setup: Setup, steps: "list[StepSpec] | tuple[StepSpec, ...]",
+                   designs: "list[ExposureDesign]") -> int:
+    """Refuse a run whose frames would not fit the memory budget, before any is rendered.
+
+    The estimate (:func:`maskgen.resources.frames_bytes`) counts every step rendered on
+    the device's whole grid (``designs``, one per step, tell grey-scale ones, which
+    take more) and kept until the frames are written, the bit-planes (or
+    dithered and reset patterns) kept for packing, and the dose check or packing on top.
+
+    Raises
+    ------
+    ResourceError
+        Naming the estimate, the budget and what brings the estimate down.
+    """
+    from maskgen.resources import frames_bytes, require
+
+    grid, n = setup.grid, len(steps)
+    per_step = setup.options.bits if setup.mode is Mode.BITPLANES else \
+        1 if setup.mode is Mode.DITHER else 0
+    patterns = per_step * n + any(s.reset_s > 0 for s in steps)
+    per_image = 1
+    if setup.device.packing is Packing.RGB24:
+        per_image = 3 if setup.mode is Mode.GREY else 24
+    dithered = setup.options.dither is not Quantiser.ROUND
+    added = frames_bytes(grid.width_px * grid.height_px, [d.grey for d in designs], patterns,
+                         per_image, dithered=dithered)
+    advice = ["split the sequence into shorter runs"] if n > 1 else []
+    if setup.mode is Mode.BITPLANES and setup.options.bits > 1:
+        advice.append("lower --bits")
+    if dithered and setup.mode is not Mode.DITHER:
+        advice.append("use --dither none")
+    advice.append("use a device profile with fewer pixels")
+    return require(f"rendering {n} step(s) on the {grid.width_px} x {grid.height_px} px {setup.device.name}",
+                   added, ", ".join(advice[:-1]) + (" or " if len(advice) > 1 else "") + advice[-1])
 
 
 @dataclass(frozen=True, eq=False)

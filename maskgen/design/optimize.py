@@ -1,0 +1,236 @@
+"""Inverse design: the ``lam_par`` field whose relaxed shell is closest to a target.
+
+Minimise over the design ``p`` (``lam_par`` at the nodes of a
+:class:`~maskgen.design.space.DesignSpace`, bounded by what the calibration delivers)::
+
+    Phi(p) = J(x*(p)) / H^2 + w_s * mean_neighbours (p_i - p_j)^2
+
+with ``x*(p)`` the relaxed shell (:func:`maskgen.relax.relax`, warm-started from the
+previous design's shape), ``J`` the aligned mean-square gap to the target
+(:mod:`maskgen.design.objective`), ``H`` the target's height scale and ``w_s`` the
+smoothness weight.  The gradient is the adjoint (:mod:`maskgen.design.adjoint`): one
+extra factorisation of the Hessian per design step.  The optimiser is scipy's
+L-BFGS-B (bounded quasi-Newton).  Not reaching the target is a result
+(:class:`DesignResult`), and so is an interrupt: the best design so far is kept.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+from maskgen.design.adjoint import adjoint_solve, bending_form_derivative, metric_sensitivity
+from maskgen.design.objective import Distance, HeightTarget, aligned_distance, vertex_weights
+from maskgen.design.space import DesignSpace
+from maskgen.errors import DesignError
+from maskgen.relax import MetricField, ShellEnergy, pinned_dofs, relax
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """One forward relaxation + adjoint: ``value`` (Phi), ``grad (n,)``, ``distance``,
+    ``x (N, 3)`` mm, ``relax_nit``, ``relaxed`` (the relaxation converged), ``stable``
+    (positive-definite Hessian), ``relax_s`` / ``adjoint_s`` wall seconds."""
+
+    value: float
+    grad: np.ndarray
+    distance: Distance
+    x: np.ndarray
+    relax_nit: int
+    relaxed: bool
+    stable: bool
+    relax_s: float
+    adjoint_s: float
+
+
+class DesignProblem:
+    """Phi(p) and its adjoint gradient for one mesh, design space, target and sheet.
+
+    Parameters
+    ----------
+    space : DesignSpace
+    target : HeightTarget
+    thickness : float
+        Sheet thickness, mm.
+    x0 : (N, 3) float64, optional
+        First start of the relaxation; later ones start from the best design's shape (default: the reference sheet lifted onto the
+        target, ``(X, Y, h(X, Y))``, which picks the branch that bulges the target's way).
+    smoothness : float
+        ``w_s`` (dimensionless, >= 0).
+    relax_tol : float
+        Relative gradient tolerance of every forward relaxation (tight: the adjoint
+        gradient is exact only at an equilibrium).
+    """
+
+    def __init__(self, space: DesignSpace, target: HeightTarget, *, thickness: float,
+                 x0: Optional[np.ndarray] = None, smoothness: float = 0.0,
+                 relax_tol: float = 1e-10, relax_max_iter: int = 200) -> None:
+        if not (math.isfinite(thickness) and thickness > 0):
+            raise DesignError(f"thickness={thickness!r} must be a length in mm > 0")
+        if not (math.isfinite(smoothness) and smoothness >= 0):
+            raise DesignError(f"smoothness={smoothness!r} must be a finite number >= 0")
+        self.space, self.target, self.mesh = space, target, space.mesh
+        self.thickness = np.full(self.mesh.n_faces, float(thickness))
+        self.smoothness, self.relax_tol, self.relax_max_iter = smoothness, relax_tol, relax_max_iter
+        self.weights = vertex_weights(self.mesh.points, self.mesh.faces)
+        pts = self.mesh.points
+        if x0 is None:
+            x0 = np.column_stack([pts, target(pts)[0]])
+        self.x_warm = np.array(x0, dtype=np.float64)
+        self._align = None
+        self.evaluations = 0
+        self.best_value = math.inf
+
+    def shell(self, p: np.ndarray) -> ShellEnergy:
+        return ShellEnergy(self.mesh, MetricField(self.space.metric(p), self.thickness))
+
+    def relax(self, p: np.ndarray):
+        """The relaxed shell of design ``p``, warm-started (not committed as the next start)."""
+        shell = self.shell(p)
+        return shell, relax(shell, self.x_warm, tol=self.relax_tol, perturb=0.0,
+                            max_iter=self.relax_max_iter)
+
+    def evaluate(self, p: np.ndarray, *, gradient: bool = True) -> Evaluation:
+        p = np.asarray(p, dtype=np.float64)
+        t0 = time.perf_counter()
+        shell, res = self.relax(p)
+        t1 = time.perf_counter()
+        x = np.array(res.x)
+        dist = aligned_distance(x, self.target, self.weights, start=self._align)
+        h2 = self.target.height ** 2
+        smooth, smooth_grad = self.space.smoothness(p)
+        value = dist.value / h2 + self.smoothness * smooth
+        grad, stable = None, True
+        if gradient:
+            lam, stable = adjoint_solve(shell, x, dist.grad / h2, pinned_dofs(x, self.mesh.points))
+            q = metric_sensitivity(shell, x, lam, bending_form_derivative(shell))
+            grad = -self.space.pullback(p, q) + self.smoothness * smooth_grad
+        t2 = time.perf_counter()
+        self.evaluations += 1
+        if res.success and value < self.best_value:
+            # Warm-start from the best shape so far: a trial step that jumps to another
+            # branch (an inverted cap) must not become the start of the next ones.
+            self.best_value = value
+            self.x_warm = x
+            self._align = (dist.rotation, dist.translation)
+        return Evaluation(value=value, grad=grad, distance=dist, x=x, relax_nit=res.nit,
+                          relaxed=res.success, stable=stable, relax_s=t1 - t0, adjoint_s=t2 - t1)
+
+
+@dataclass(frozen=True, eq=False)
+class DesignResult:
+    """Outcome of :func:`optimise_design` (scipy-like; not reaching the target is a result).
+
+    Attributes
+    ----------
+    p : (n,) float64
+        Best design found (``lam_par`` at the nodes).
+    lam_face : (F,) float64
+        ``lam_par`` at the face centroids.
+    x : (N, 3) float64
+        Its relaxed shape, aligned to the target, mm.
+    residual : (N,) float64
+        Vertical gap to the target per vertex, mm.
+    rms_mm, max_mm : float
+        RMS (area-weighted) and maximum gaps, mm.
+    rms_rel, max_rel : float
+        The same per the target's height scale.
+    success : bool
+        The optimiser's convergence test was met.
+    status, message : str
+        ``converged``, ``max_iter``, ``interrupted`` or ``abnormal``; one line.
+    nit, nfev : int
+        Optimiser iterations and forward relaxations.
+    history : tuple of dict
+        Per evaluation: ``value``, ``rms_mm``, ``relax_nit``, ``relax_s``, ``adjoint_s``.
+    wall_time_s, cpu_time_s : float
+    stable : bool
+        The best design's equilibrium has a positive-definite Hessian.
+    """
+
+    p: np.ndarray
+    lam_face: np.ndarray
+    x: np.ndarray
+    residual: np.ndarray
+    rms_mm: float
+    max_mm: float
+    rms_rel: float
+    max_rel: float
+    success: bool
+    status: str
+    message: str
+    nit: int
+    nfev: int
+    history: tuple
+    wall_time_s: float
+    cpu_time_s: float
+    stable: bool
+
+
+def optimise_design(problem: DesignProblem, p0: np.ndarray, *, bounds: tuple[float, float],
+                    max_iter: int = 100, gtol: float = 1e-7, ftol: float = 1e-10,
+                    callback: Optional[Callable[[int, Evaluation], Optional[bool]]] = None
+                    ) -> DesignResult:
+    """L-BFGS-B from ``p0`` within ``bounds = (lam_lo, lam_hi)`` (module docstring).
+
+    ``callback(iteration, evaluation)`` after each evaluation; returning True stops.
+    A KeyboardInterrupt stops too (status ``interrupted``), keeping the best design.
+    """
+    from scipy.optimize import minimize
+
+    lo, hi = float(bounds[0]), float(bounds[1])
+    if not (0 < lo < hi):
+        raise DesignError(f"bounds=({lo}, {hi}) must satisfy 0 < lam_lo < lam_hi")
+    p0 = np.clip(np.asarray(p0, dtype=np.float64), lo, hi)
+    wall, cpu = time.perf_counter(), time.process_time()
+    best: dict = {}
+    history: list = []
+    scale = [1.0]          # Phi(p0) = 1, so that ftol and gtol are relative to the start
+
+    class _Stop(Exception):
+        pass
+
+    def fun(p):
+        ev = problem.evaluate(p)
+        history.append({"value": ev.value, "rms_mm": ev.distance.rms, "relax_nit": ev.relax_nit,
+                        "relaxed": ev.relaxed, "relax_s": ev.relax_s, "adjoint_s": ev.adjoint_s})
+        if ev.relaxed and ("ev" not in best or ev.value < best["ev"].value):
+            best.update(ev=ev, p=np.array(p))
+        if len(history) == 1:
+            scale[0] = 1.0 / max(ev.value, 1e-300)
+        if callback is not None and callback(len(history), ev):
+            raise _Stop
+        if not ev.relaxed:       # an unconverged shape has no exact gradient: push back
+            return scale[0] * ev.value * 10 + 1.0, scale[0] * ev.grad
+        return scale[0] * ev.value, scale[0] * ev.grad
+
+    status, message, nit = "abnormal", "", 0
+    try:
+        res = minimize(fun, p0, jac=True, method="L-BFGS-B", bounds=[(lo, hi)] * len(p0),
+                       options={"maxiter": max_iter, "gtol": gtol, "ftol": ftol, "maxcor": 20})
+        nit = int(res.nit)
+        if res.success:
+            status, message = "converged", f"converged in {nit} iterations ({res.message})"
+        elif res.nit >= max_iter:
+            status, message = "max_iter", f"not converged in {max_iter} iterations"
+        else:
+            status, message = "abnormal", f"optimiser stopped: {res.message}"
+    except _Stop:
+        status, message = "stopped", f"stopped by the callback after {len(history)} relaxations"
+    except KeyboardInterrupt:
+        status, message = "interrupted", f"interrupted after {len(history)} relaxations"
+    if "ev" not in best:
+        raise DesignError("no design step relaxed to an equilibrium (the first relaxation "
+                          "did not converge): try a thicker sheet or a coarser mesh")
+    ev, p = best["ev"], best["p"]
+    height = problem.target.height
+    return DesignResult(
+        p=p, lam_face=problem.space.face_lam(p), x=ev.distance.aligned,
+        residual=ev.distance.residual, rms_mm=ev.distance.rms, max_mm=ev.distance.max,
+        rms_rel=ev.distance.rms / height, max_rel=ev.distance.max / height,
+        success=status == "converged", status=status, message=message, nit=nit,
+        nfev=len(history), history=tuple(history), wall_time_s=time.perf_counter() - wall,
+        cpu_time_s=time.process_time() - cpu, stable=ev.stable)

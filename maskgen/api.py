@@ -27,7 +27,7 @@ import os
 from pathlib import Path
 from typing import Any, Mapping
 
-from maskgen.fileio import atomic_write, plan_outputs
+from maskgen.fileio import atomic_write, plan_outputs, require_output_space
 from maskgen.layout import Layout
 
 PathLike = str | os.PathLike
@@ -115,8 +115,9 @@ def write_layout(layout: Layout, *paths: PathLike, report: PathLike | None = Non
     rep = None if report is None else Path(report)
     plan_outputs([*outs, rep], force=force)
     written = []
-    for path, _, blob in render_outputs(layout, outs, render_options(options), report=rep,
-                                        command=command):
+    rendered = render_outputs(layout, outs, render_options(options), report=rep, command=command)
+    require_output_space([(path, len(blob)) for path, _, blob in rendered])
+    for path, _, blob in rendered:
         atomic_write(path, blob, force=force)
         written.append(path)
     return written
@@ -170,6 +171,7 @@ def write_disk(design, *paths: PathLike, report: PathLike | None = None,
     if plot_path is not None:
         outs.append(plot_path)
         blobs.append(design.plot_png())
+    require_output_space([*zip(outs, map(len, blobs))])
     for p, blob in zip(outs, blobs):
         atomic_write(p, blob, force=force)
     return outs
@@ -198,6 +200,7 @@ def write_shape(shape, *paths: PathLike, report: PathLike | None = None, force: 
     if rep is not None:
         outs.append(rep)
         blobs.append(shape.report_bytes(scene=scene, outputs=paths))
+    require_output_space([*zip(outs, map(len, blobs))])
     for p, blob in zip(outs, blobs):
         atomic_write(p, blob, force=force)
     return outs

@@ -7,7 +7,9 @@ an output that is one of the command's inputs, and an existing file without ``fo
 -- before anything is written.  Every writer then produces bytes (or writes to a
 temporary path) and hands them to :func:`atomic_write`, which writes a temporary file
 in the destination folder and renames it into place, so an interrupted run leaves
-either the old file or nothing.
+either the old file or nothing.  Once a command knows the bytes of all its files, it
+hands their sizes to :func:`require_output_space`, which refuses them all -- before the
+first is written -- when a file system's free space cannot hold them together.
 
 Temporary files are named ``.<name>.<pid>.<random>.part<suffix>``; a process killed
 outright (SIGKILL, power loss) cannot remove its own, so :func:`atomic_write` removes
@@ -18,13 +20,14 @@ from __future__ import annotations
 import errno
 import os
 import re
+import shutil
 import tempfile
 import time
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
-from maskgen.errors import OutputCollisionError, OutputExistsError, OutputWriteError
-from maskgen.resources import require_disk_space
+from maskgen.errors import OutputCollisionError, OutputExistsError, OutputWriteError, ResourceError
+from maskgen.resources import format_bytes, require_disk_space
 
 #: Temporary files of the naming scheme before the pid was part of it are removed once
 #: they are this old (s): no write takes that long between creating and renaming.
@@ -120,6 +123,57 @@ def plan_outputs(outputs: Iterable[tuple[str, str | os.PathLike] | str | os.Path
     for path in paths:
         check_writable(path, force)
     return paths
+
+
+def _existing_folder(path: Path) -> Path:
+    folder = path.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    return folder
+
+
+def require_output_space(outputs: Iterable[tuple[str | os.PathLike, int]]) -> None:
+    """Refuse a command's files, before the first is written, when they do not fit.
+
+    ``outputs`` are ``(path, size in bytes)`` in the order they will be written.  For
+    each file system the space needed is the largest, over the writes, of what the files
+    written so far added (a replaced file gives its own size back once renamed over)
+    plus the file being written (its temporary copy sits beside the file it replaces).
+
+    Raises
+    ------
+    ResourceError
+        Naming the files, their total size, the folder and its free space.
+    """
+    groups: dict[int, list] = {}
+    for raw, size in outputs:
+        path = Path(raw)
+        folder = _existing_folder(path)
+        try:
+            device = os.stat(folder).st_dev
+        except OSError:
+            continue
+        old = 0
+        try:
+            if not path.is_symlink():  # a link is replaced, its target kept
+                old = os.stat(path).st_size
+        except OSError:
+            pass
+        groups.setdefault(device, [folder, []])[1].append((path, int(size), old))
+    for folder, items in groups.values():
+        running = peak = 0
+        for _, new, old in items:
+            peak = max(peak, running + new)
+            running += new - old
+        try:
+            free = shutil.disk_usage(folder).free
+        except OSError:
+            continue
+        if peak > free:
+            names = ", ".join(str(p) for p, _, _ in items[:3]) + (" ..." if len(items) > 3 else "")
+            total = sum(n for _, n, _ in items)
+            raise ResourceError(f"{len(items)} file(s) ({names}) would take {format_bytes(total)} "
+                                f"but {folder} has {format_bytes(free)} free; nothing was written")
 
 
 def _pid_alive(pid: int) -> bool:

@@ -197,3 +197,23 @@ def test_cli_disk_full_message_names_the_file(tmp_path):
 def test_write_error_is_an_oserror_and_a_maskgen_error():
     from maskgen.errors import MaskgenError
     assert issubclass(OutputWriteError, OSError) and issubclass(OutputWriteError, MaskgenError)
+
+
+def test_outputs_are_summed_against_the_free_space_before_the_first_write(tmp_path):
+    import shutil
+
+    from maskgen.errors import ResourceError
+    from maskgen.fileio import require_output_space
+
+    free = shutil.disk_usage(tmp_path).free
+    part = int(0.6 * free)  # each file fits alone, the two together do not
+    require_output_space([(tmp_path / "a.png", part)])
+    with pytest.raises(ResourceError, match=r"2 file\(s\) \(.*a\.png, .*b\.json\) would take .* free; "
+                                            "nothing was written"):
+        require_output_space([(tmp_path / "a.png", part), (tmp_path / "b.json", part)])
+    # a second file system is judged on its own free space
+    other = Path("/dev/shm")
+    if other.is_dir() and os.stat(other).st_dev != os.stat(tmp_path).st_dev:
+        require_output_space([(tmp_path / "a.png", part),
+                              (other / "b.json", min(part, shutil.disk_usage(other).free // 2))])
+    assert list(tmp_path.iterdir()) == []

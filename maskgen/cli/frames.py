@@ -13,7 +13,7 @@ from maskgen.disk.calibrated import DISK_KEYS
 from maskgen.cli.options import FiniteRange
 from maskgen.cli.rerun import PreviousFrames, previous_frames, remove_frames
 from maskgen.errors import FileFormatError, TemplateError
-from maskgen.fileio import atomic_write, check_writable
+from maskgen.fileio import atomic_write, check_writable, require_output_space
 
 STEP_OPTIONS = {"exposure_s": "--exposure", "dose_mj_cm2": "--dose", "intensity_mw_cm2": "--intensity",
                 "offset": "--offset", "rotation_deg": "--rotation", "reset_s": "--reset",
@@ -380,11 +380,17 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
     manifest = Manifest(provenance, prepared, blocks, setup)
     for entry, dose in zip(manifest.steps, doses):
         entry["checks"] = {**entry["checks"], "dose": dose}
+    blob = None
     if photo_img is not None:
         from maskgen.projector.preview import preview_png
 
         blob = preview_png(photo_img, [(p.design, p.frame) for p in prepared], setup.grid,
                            setup.homography, camera, meta={"maskgen_version": __version__})
+    # every image packed (compressed) first, so the run's total size is checked before the
+    # first write; they are still written one by one, each followed by the manifest
+    images = list(pack_images(blocks, setup, version=__version__))
+    require_output_space(_planned_sizes(out, manifest, images, [(preview_path, blob), (html, page)]))
+    if blob is not None:
         atomic_write(preview_path, blob, force=force)
         click.echo(f"wrote {preview_path} (registration preview)")
     out.mkdir(parents=True, exist_ok=True)
@@ -394,7 +400,7 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
     removed = remove_frames(out, previous.removable)
     if removed:
         click.echo(f"removed {len(removed)} frame(s) of the previous run ({', '.join(removed)})")
-    for record, placed in pack_images(blocks, setup, version=__version__):
+    for record, placed in images:
         if record is not None:
             atomic_write(out / record.file, record.data, force=force)
         manifest.add(record)
@@ -411,6 +417,25 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
     if page is not None:
         atomic_write(Path(html), page, force=force)
         click.echo(f"wrote {html} (design report)")
+
+
+def _planned_sizes(out: Path, manifest, images, extra) -> list[tuple[Path, int]]:
+    """``(path, bytes)`` of every file of the run in the order written: the preview, the
+    manifest (rewritten after each frame: its final size is the largest), the frames and
+    the design report."""
+    import copy
+
+    final = copy.copy(manifest)
+    final.frames = list(manifest.frames)
+    for record, _ in images:
+        final.add(record)
+    final.complete = True
+    size = len(final.dumps())
+    planned = [(Path(p), len(b)) for p, b in extra[:1] if b is not None]
+    planned.append((out / "manifest.json", size))
+    planned += [(out / r.file, len(r.data)) for r, _ in images if r is not None]
+    planned += [(Path(p), len(b)) for p, b in extra[1:] if p and b is not None]
+    return planned
 
 
 def _dose_checks(prepared, blocks, setup, allow: bool) -> tuple[list[dict], bool]:

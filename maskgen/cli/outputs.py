@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from maskgen.fileio import atomic_write, plan_outputs
+from maskgen.fileio import atomic_write, plan_outputs, require_output_space
 from maskgen.layout import Layout
 from maskgen.render import render_outputs
 from maskgen.render.options import render_options
@@ -78,6 +78,7 @@ def write_outputs(layout: Layout, outs: list[Path], output_values: dict, *,
         from maskgen.render._mask import mask_layout
 
         click.echo(f"  {mask_layout(layout, options)[1].summary()}")
+    require_output_space([(path, len(blob)) for path, _, blob in rendered])
     written = []
     for path, fmt, blob in rendered:
         atomic_write(path, blob, force=force)
@@ -122,6 +123,10 @@ def write_disk(values: dict, outs: list[Path], output_values: dict, *, report: s
         click.echo(f"  dithered ({options.dither.value}): mean lit-fraction error {grey_map.lit_fraction_error:+.2e}")
     for w in dd.warnings:
         click.echo(f"  warning: {w}")
+    report_blob = None if not rep else dd.report_bytes(command=command, outputs=[str(p) for p in outs])
+    plot_blob = None if not plot_path else dd.plot_png()
+    require_output_space([(p, len(page if p.suffix.lower() == ".html" else blob)) for p in outs]
+                         + [(q, len(b)) for q, b in ((rep, report_blob), (plot_path, plot_blob)) if q])
     written = []
     for p in outs:
         if p.suffix.lower() == ".html":
@@ -133,11 +138,11 @@ def write_disk(values: dict, outs: list[Path], output_values: dict, *, report: s
                        f"{options.dpi:g} dpi)")
         written.append(p)
     if rep:
-        atomic_write(rep, dd.report_bytes(command=command, outputs=[str(p) for p in outs]), force=force)
+        atomic_write(rep, report_blob, force=force)
         click.echo(f"wrote {rep} (report)")
         written.append(rep)
     if plot_path:
-        atomic_write(plot_path, dd.plot_png(), force=force)
+        atomic_write(plot_path, plot_blob, force=force)
         click.echo(f"wrote {plot_path} (plot)")
         written.append(plot_path)
     return written

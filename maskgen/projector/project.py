@@ -42,15 +42,18 @@ class Projection:
     def write(self, folder: str | Path, *, force: bool = False) -> list[Path]:
         """Write the frames and ``manifest.json`` into ``folder`` (atomically, never over
         an existing file without ``force``)."""
-        from maskgen.fileio import atomic_write, plan_outputs
+        from maskgen.fileio import atomic_write, plan_outputs, require_output_space
 
         folder = Path(folder)
         targets = [folder / r.file for r in self.images] + [folder / "manifest.json"]
         plan_outputs([("folder", t) for t in targets], force=force)
+        manifest = self.manifest.dumps()
+        require_output_space([(t, len(r.data)) for r, t in zip(self.images, targets)]
+                             + [(targets[-1], len(manifest))])
         folder.mkdir(parents=True, exist_ok=True)
         for record, target in zip(self.images, targets):
             atomic_write(target, record.data, force=force)
-        atomic_write(targets[-1], self.manifest.dumps(), force=force)
+        atomic_write(targets[-1], manifest, force=force)
         return targets
 
 

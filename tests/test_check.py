@@ -86,3 +86,29 @@ def test_geometry_that_cannot_be_measured_is_refused():
         check_geometry(bowtie.union(far), sheet, Material(0.8))
     with pytest.raises(UnmeasurableError, match="spans"):
         check_geometry(bowtie, box(0, 0, 1e5, 1e5), Material(0.8))
+
+
+def test_stroke_only_lit_shapes_are_refused_not_read_as_filled():
+    # Inkscape's outline of a triangle (fill none, a 0.5 mm stroke) lights a band, not the
+    # triangle: reading it as filled judged interfaces the mask does not have
+    from maskgen.errors import UnmeasurableError
+    from maskgen.render.svg import read_svg
+
+    head = ('<svg xmlns="http://www.w3.org/2000/svg" xmlns:inkscape="http://www.inkscape.org/'
+            'namespaces/inkscape" width="20mm" height="20mm" viewBox="0 0 20 20"><g inkscape:label='
+            '"sheet"><rect width="20" height="20" style="fill:none;stroke:#000;stroke-width:0.1"/></g>')
+    tri = '<path d="M 10 10 L 20 5 L 20 15 Z" {}/>'
+
+    def doc(layer_style, shape_style):
+        return (head + f'<g inkscape:label="lit" {layer_style}>' + tri.format(shape_style)
+                + "</g></svg>").encode()
+
+    with pytest.raises(UnmeasurableError, match=r"could not measure: .*1 stroke-only shape\(s\) "
+                                                r"\(fill none\).*Stroke to Path"):
+        read_svg(doc('style="fill:none"', 'style="stroke:#000000;stroke-width:0.5"'))  # inherited
+    with pytest.raises(UnmeasurableError, match="neither fill nor stroke"):
+        read_svg(doc("", 'fill="none" stroke="none"'))
+    for layer_style, shape_style in (("", ""), ('fill="none"', 'style="fill:#000"'),
+                                     ("", 'fill="#000" stroke="#f00" stroke-width="0.3"')):
+        sheet, lit, _ = read_svg(doc(layer_style, shape_style))  # a fill (SVG's default is black)
+        assert lit.area == pytest.approx(0.5 * 10 * 10)

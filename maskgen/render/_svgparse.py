@@ -44,6 +44,10 @@ class Shape:
     points: np.ndarray
     closed: bool
     layers: frozenset[str]
+    #: ``paint``: what the element draws once its (inherited) ``fill`` and ``stroke`` are
+    #: resolved: "fill" (the default: SVG fills black), "stroke" (fill none, a stroke:
+    #: an outline drawn stroke-width wide) or "nothing" (neither).
+    paint: str = "fill"
 
 
 @dataclass(frozen=True)
@@ -320,6 +324,38 @@ def _element_subpaths(el: ET.Element, tag: str, tol: float) -> list[tuple[np.nda
     return []
 
 
+def _style(el: ET.Element) -> dict[str, str]:
+    """Presentation attributes overridden by the ``style`` attribute (CSS is ignored)."""
+    out = {k: el.get(k).strip() for k in ("fill", "stroke", "fill-opacity", "stroke-width",
+                                          "stroke-opacity") if el.get(k) is not None}
+    for item in el.get("style", "").split(";"):
+        key, sep, value = item.partition(":")
+        if sep and key.strip() in ("fill", "stroke", "fill-opacity", "stroke-width", "stroke-opacity"):
+            out[key.strip()] = value.replace("!important", "").strip()
+    return out
+
+
+def _paints(value: str | None, opacity: str | None) -> bool:
+    if value is None or value.lower() in ("none", "transparent"):
+        return False
+    try:
+        return float((opacity or "1").rstrip("%")) > 0
+    except ValueError:
+        return True
+
+
+def _paint(style: dict[str, str]) -> str:
+    """"fill", "stroke" or "nothing" for a resolved (inherited) style."""
+    if _paints(style.get("fill", "black"), style.get("fill-opacity")):
+        return "fill"
+    width = style.get("stroke-width", "1")
+    try:
+        wide = user_length(width, 1.0) > 0
+    except (ValueError, FileFormatError):
+        wide = True
+    return "stroke" if wide and _paints(style.get("stroke"), style.get("stroke-opacity")) else "nothing"
+
+
 def _hidden(el: ET.Element) -> bool:
     style = el.get("style", "").replace(" ", "")
     return el.get("display") == "none" or "display:none" in style
@@ -337,10 +373,11 @@ def parse_svg(data: bytes, tolerance_mm: float = 1e-3, source: str = "SVG") -> S
     shapes: list[Shape] = []
     unread: list[tuple[str, frozenset[str]]] = []
 
-    def walk(el: ET.Element, ctm: np.ndarray, layers: frozenset[str]) -> list:
+    def walk(el: ET.Element, ctm: np.ndarray, layers: frozenset[str], inherited: dict) -> list:
         """Read ``el``; return its children to walk (a stack, not recursion: 3000 nested
         groups exceeded Python's recursion limit)."""
         tag = local(el.tag)
+        painted = {**inherited, **_style(el)}
         if _hidden(el):
             return []
         if tag == "g":
@@ -359,10 +396,10 @@ def parse_svg(data: bytes, tolerance_mm: float = 1e-3, source: str = "SVG") -> S
             for pts, closed in _element_subpaths(el, tag, tolerance_mm / scale):
                 with np.errstate(all="ignore"):  # 1e999 reads as inf; the reader refuses it
                     mm = pts @ ctm[:2, :2].T + ctm[:2, 2]
-                shapes.append(Shape(mm, closed, layers))
-        return [(child, ctm, layers) for child in el]
+                shapes.append(Shape(mm, closed, layers, _paint(painted)))
+        return [(child, ctm, layers, painted) for child in el]
 
-    stack = [(root, top, frozenset())]
+    stack = [(root, top, frozenset(), {})]
     while stack:
         stack.extend(reversed(walk(*stack.pop())))  # document order
     return SvgDocument(tuple(shapes), height, root, tuple(unread))

@@ -201,6 +201,16 @@ def read_svg(source: str | os.PathLike | bytes, *, tolerance_mm: float = 1e-4
     found = set().union(*(s.layers for s in doc.shapes)) if doc.shapes else set()
     if "lit" not in found:
         raise FileFormatError(f"{name}: no shapes in a layer with id or inkscape:label 'lit'")
+    unpainted = [s.paint for s in doc.shapes if "lit" in s.layers and s.paint != "fill"]
+    if "stroke" in unpainted:
+        raise unmeasurable(name, f"the lit layer holds {unpainted.count('stroke')} stroke-only "
+                                 "shape(s) (fill none): an outline lights a band stroke-width wide, "
+                                 "not the region it encloses; give lit shapes a fill, or turn the "
+                                 "stroke into a filled outline (Inkscape: Path > Stroke to Path)")
+    if unpainted:
+        raise unmeasurable(name, f"the lit layer holds {len(unpainted)} shape(s) with neither fill "
+                                 "nor stroke, which light nothing; give lit shapes a fill or "
+                                 "delete them")
     n_open = sum(1 for s in doc.shapes if "lit" in s.layers and not s.closed)
     if n_open:
         raise unmeasurable(name, f"the lit layer holds {n_open} open path(s) or line(s); "

@@ -53,6 +53,11 @@ SVG_CORPUS = {
     "huge_arc": svg(SHEET + '<g id="lit"><path d="M 1,1 A 1e-300 1e-300 0 1 1 9 9 Z"/></g>'),
     "tiny_circle": svg(SHEET + '<g id="lit"><circle cx="20" cy="20" r="1e-300"/></g>'),
     "text_in_lit": svg(SHEET + f'<g id="lit">{BOWTIE}<text>x</text></g>'),
+    "stroke_only": svg(SHEET + '<g id="lit" style="fill:none"><path d="M 1,1 L 9,1 L 1,9 Z" '
+                       'stroke="#000" stroke-width="0.5"/></g>'),
+    "no_paint": svg(SHEET + '<g id="lit"><path d="M 1,1 L 9,1 L 1,9 Z" style="fill:none;stroke:none"/></g>'),
+    "bad_stroke_width": svg(SHEET + '<g id="lit"><path d="M 1,1 L 9,1 L 1,9 Z" fill="none" stroke="#000" '
+                            'stroke-width="wide"/></g>'),
     "bad_metadata": svg('<metadata><maskgen:provenance xmlns:maskgen="urn:maskgen:metadata:1">{not json'
                         '</maskgen:provenance></metadata>' + SHEET + f'<g id="lit">{BOWTIE}</g>'),
     "metadata_nan_lambda": svg('<metadata><maskgen:provenance xmlns:maskgen="urn:maskgen:metadata:1">'

@@ -96,6 +96,9 @@ def load_design(source: str, overrides: dict):
             report = json.loads(report_path.read_text(encoding="utf-8"))
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise FileFormatError(f"{report_path}: not valid JSON ({exc})") from None
+        if isinstance(report, dict) and report.get("kind") == "maskgen-inverse-design":
+            from maskgen.design.outputs import exposure_design  # maskgen design --report
+            return exposure_design(report, str(report_path), name), None
         return _disk_from_report(report, str(report_path), name)
     raise FileFormatError(f"design {source}: use a template (.toml), a mask (.svg .dxf .gds) or a "
                           "disk PNG with its report")

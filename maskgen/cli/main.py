@@ -113,7 +113,8 @@ def cli(ctx, max_memory) -> None:
 #: Commands imported when first asked for (name -> module, attribute): a command pays only
 #: for its own imports (the calibration and disk modules pull in scipy, about 0.3 s).
 LAZY_COMMANDS = {name: (f"maskgen.cli.{name}", name) for name in
-                 ("check", "build", "calibrate", "disk", "projector", "frames", "relax", "templates")}
+                 ("check", "build", "calibrate", "disk", "projector", "frames", "relax", "templates",
+                  "design")}
 
 
 def _lazy_list(self, ctx):

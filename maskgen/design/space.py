@@ -191,12 +191,25 @@ class DesignSpace:
 
 
 def director_angle(kind: str) -> Callable[[np.ndarray], np.ndarray]:
-    """Director angle field ``phi(xy) (P,)`` rad: ``x`` (monodomain) or ``azimuthal``."""
-    if kind == "x":
-        return lambda xy: np.zeros(len(xy)) if np.ndim(xy) == 2 else np.zeros(np.shape(xy)[:-1])
+    """Director angle field ``phi(xy (..., 2) mm) -> (...) rad``.
+
+    ``x`` (monodomain) and ``azimuthal`` (about the origin) here; any other text goes to
+    :func:`maskgen.director.parse_director` (radial, spiral:DEG, grids), if installed.
+    """
+    if kind in ("x", "uniform"):
+        return lambda xy: np.zeros(np.shape(xy)[:-1])
     if kind == "azimuthal":
         return lambda xy: np.arctan2(xy[..., 1], xy[..., 0]) + math.pi / 2
-    raise GeometryError(f"director={kind!r} must be 'x' or 'azimuthal'")
+    try:
+        from maskgen.director import parse_director
+    except ImportError:
+        raise GeometryError(f"director={kind!r} must be 'x' or 'azimuthal'") from None
+    field = parse_director(kind)
+
+    def angle(xy):
+        xy = np.asarray(xy, dtype=float)
+        return np.asarray(field.angle_rad(xy.reshape(-1, 2))).reshape(xy.shape[:-1])
+    return angle
 
 
 def design_space(mesh: Mesh, *, phi: Callable[[np.ndarray], np.ndarray], nu: float = 0.5,

@@ -112,7 +112,7 @@ def _takes_value(opt: click.Option) -> str:
     return "yes"
 
 
-def _split(command: click.Command, raw: list[str]):
+def _split(command: click.Command, raw: list[str], interspersed: bool = True):
     """Raw args -> ``(tokens: list of (option or None, flag, value or None)), tail``.
 
     ``tail`` is what follows the first positional argument of a command that takes no
@@ -120,7 +120,6 @@ def _split(command: click.Command, raw: list[str]):
     """
     table = _option_table(command)
     tokens, tail, k = [], [], 0
-    interspersed = command.allow_interspersed_args
     while k < len(raw):
         arg = raw[k]
         flag, eq, inline = arg.partition("=")
@@ -149,10 +148,14 @@ def _split(command: click.Command, raw: list[str]):
 
 
 def case_arguments(command: click.Command, raw: list[str], case: dict[str, str],
-                   folder: Path) -> list[str]:
-    """The argument list of one case (sweep options removed, outputs in ``folder``)."""
+                   folder: Path, interspersed: bool = True) -> list[str]:
+    """The argument list of one case (sweep options removed, outputs in ``folder``).
+
+    ``interspersed`` is the command context's ``allow_interspersed_args`` (False: the
+    first positional argument starts a scene, kept verbatim but for swept options).
+    """
     table = _option_table(command)
-    tokens, tail = _split(command, raw)
+    tokens, tail = _split(command, raw, interspersed)
     swept_own, swept_scene = {}, {}
     for name, value in case.items():
         opt = table.get("--" + name) or table.get("--" + name.replace("_", "-"))
@@ -192,8 +195,8 @@ def case_arguments(command: click.Command, raw: list[str], case: dict[str, str],
     return args
 
 
-def _output_paths(command: click.Command, raw: list[str]) -> list[Path]:
-    tokens, _ = _split(command, raw)
+def _output_paths(command: click.Command, raw: list[str], interspersed: bool) -> list[Path]:
+    tokens, _ = _split(command, raw, interspersed)
     return [Path(v) for opt, _, v in tokens if opt is not None and opt.name in ("out", "outs")
             and v is not None]
 
@@ -240,14 +243,15 @@ def run_sweep(ctx: click.Context, specs: Sequence[str], scheduler: str | None,
     command = ctx.command
     raw = list(ctx.meta.get(RAW_ARGS_KEY, ()))
     grid = parse_sweep(specs)
-    outs = _output_paths(command, raw)
+    interspersed = ctx.allow_interspersed_args
+    outs = _output_paths(command, raw, interspersed)
     root = (outs[0].parent / f"{outs[0].stem}-sweep") if outs else Path(default_root)
     names = [n for n, _ in grid]
     cases = [dict(zip(names, combo)) for combo in itertools.product(*(v for _, v in grid))]
     jobs = []
     for k, case in enumerate(cases):
         folder = root / f"case-{k:03d}"
-        jobs.append((case, folder, case_arguments(command, raw, case, folder)))
+        jobs.append((case, folder, case_arguments(command, raw, case, folder, interspersed)))
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:

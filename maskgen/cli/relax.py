@@ -7,6 +7,7 @@ words and their options come from the registries, the relaxation is
 """
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -16,6 +17,7 @@ from maskgen.cli.options import (disk_arguments, disk_options, disk_params, pars
                                  speak_flags)
 from maskgen.errors import MaskgenError
 from maskgen.fileio import atomic_write, plan_outputs, require_output_space
+from maskgen.sweep import SweepCommand, run_sweep, sweep_options
 
 #: The relax options' names in the library's messages, and their flags.
 RELAX_FLAGS = {"thickness": "--thickness", "mesh_size": "--mesh-size", "tol": "--tol",
@@ -53,7 +55,8 @@ def _scene(ctx, args: tuple[str, ...]):
     return build_layout(head, p)
 
 
-@click.command(context_settings={"ignore_unknown_options": True, "allow_interspersed_args": False},
+@click.command(cls=SweepCommand,
+               context_settings={"ignore_unknown_options": True, "allow_interspersed_args": False},
                help="""Preview the activated shape of a design by shell relaxation.
 
 Give the scene exactly as it made the mask: a pattern command and its options, 'disk
@@ -86,9 +89,13 @@ Examples:
               help="JSON report (convergence, energies, measured shape vs theory) beside the first output, "
                    "as <name>.json (a flag: the scene follows it).")
 @click.option("--force", is_flag=True, help="Overwrite existing files.")
+@sweep_options
 @click.argument("scene", nargs=-1, type=click.UNPROCESSED)
 @click.pass_context
-def relax(ctx, thickness, quality, mesh_size, tol, max_iter, model, seed, outs, report, force, scene):
+def relax(ctx, thickness, quality, mesh_size, tol, max_iter, model, seed, outs, report, force, scene,
+          sweep=(), scheduler=None):
+    if sweep:
+        sys.exit(run_sweep(ctx, sweep, scheduler, "output/relax-sweep"))
     from maskgen.scenes import build_scene, relax_settings, run_scene, shape_format_for
 
     speak_flags(ctx, (), RELAX_FLAGS)

@@ -1,0 +1,85 @@
+"""maskgen design end to end (tiny sheets): map, report, error map, mesh, frames, exit codes,
+and a 4-case --sweep on a local Dask cluster."""
+import csv
+import json
+
+import pytest
+from click.testing import CliRunner
+from PIL import Image
+
+from maskgen.cli.main import cli
+
+TINY = ["--size", "4", "--mesh-size", "1", "--design-resolution", "2", "--calibration", "demo",
+        "--max-iter", "2", "--dpi", "100"]
+
+
+@pytest.fixture
+def run(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    runner = CliRunner()
+    return lambda *args: runner.invoke(cli, [str(a) for a in args], catch_exceptions=False)
+
+
+def test_bump_goes_to_map_report_error_map_mesh_and_frames(run, tmp_path):
+    res = run("design", "bump", *TINY, "--out", "b.png", "--report", "--error-map",
+              "--mesh-out", "b.obj")
+    assert res.exit_code == 0, res.output
+    report = json.loads((tmp_path / "b.json").read_text())
+    assert report["kind"] == "maskgen-inverse-design"
+    summary = report["summary"]
+    assert summary["rms_mm"] > 0 and summary["rms_rel"] == pytest.approx(
+        summary["rms_mm"] / report["target"]["height"])
+    lo, hi = summary["lambda_used"]
+    cal_lo, cal_hi = summary["lambda_calibration"]
+    assert cal_lo <= lo <= hi <= min(cal_hi, 1.0)
+    with Image.open(tmp_path / "b.png") as im:
+        assert im.mode == "L" and round(im.info["dpi"][0]) == 100
+        assert json.loads(im.info["maskgen"])["calibration"]["source"] == "demo"
+    assert (tmp_path / "b-error.png").stat().st_size > 0
+    assert (tmp_path / "b.obj").read_text().count("\nf ") > 0
+    res = run("frames", "b.png", "--calibration", "demo", "--device", "generic-1080p",
+              "--exposure", "60", "--out", "fr")
+    assert res.exit_code == 0, res.output
+    manifest = json.loads((tmp_path / "fr" / "manifest.json").read_text())
+    assert manifest["frames"] and (tmp_path / "fr" / "frame_0000.png").exists()
+
+
+def test_tolerance_not_met_exits_1_with_the_design_written(run, tmp_path):
+    res = run("design", "bump", *TINY, "--out", "b.png", "--report", "--tolerance", "1e-6")
+    assert res.exit_code == 1
+    assert "not reached" in res.output
+    assert (tmp_path / "b.png").exists() and (tmp_path / "b.json").exists()
+
+
+@pytest.mark.parametrize("args, text", [
+    (["bump", "--mesh-size", "0"], "--mesh-size"),
+    (["teapot"], "teapot"),
+    (["dimples", "2by2"], "NXxNY"),
+    (["bump", "--director", "nowhere"], "director"),
+])
+def test_bad_input_is_one_line_and_exit_2(run, args, text):
+    res = run("design", *args, "--calibration", "demo", "--out", "x.png")
+    assert res.exit_code == 2
+    assert text in res.output and "Traceback" not in res.output
+
+
+def test_existing_output_needs_force(run, tmp_path):
+    (tmp_path / "b.png").write_bytes(b"old")
+    res = run("design", "bump", *TINY, "--out", "b.png")
+    assert res.exit_code == 2 and (tmp_path / "b.png").read_bytes() == b"old"
+
+
+def test_four_case_sweep_on_a_local_dask_cluster(run, tmp_path):
+    res = run("design", "bump", *TINY, "--max-iter", "1", "--out", "s/b.png", "--report",
+              "--sweep", "thickness=0.04,0.08", "--sweep", "smoothness=0,1")
+    assert res.exit_code == 0, res.output
+    root = tmp_path / "s" / "b-sweep"
+    rows = list(csv.DictReader((root / "summary.csv").open()))
+    assert [r["case"] for r in rows] == [f"case-{k:03d}" for k in range(4)]
+    assert {(r["thickness"], r["smoothness"]) for r in rows} == {
+        ("0.04", "0"), ("0.04", "1"), ("0.08", "0"), ("0.08", "1")}
+    for r in rows:
+        assert r["exit_code"] == "0" and float(r["rms_rel"]) > 0
+        report = json.loads((root / r["case"] / "b.json").read_text())
+        assert report["parameters"]["thickness"] == float(r["thickness"])
+        assert report["parameters"]["smoothness"] == float(r["smoothness"])

@@ -11,7 +11,7 @@ t -> 0 limit) without any shell relaxation.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 from typing import Any, Callable, Mapping
 
@@ -27,7 +27,7 @@ from maskgen.relax.measure import (angle_defects, boundary_vertices, cone_semi_a
                                    meridian_distance, revolution_axis, revolution_profile,
                                    total_curvature_near)
 from maskgen.relax.mesh import mesh_disk, mesh_layout
-from maskgen.relax.metric import azimuthal_metric, onoff_metric
+from maskgen.relax.metric import azimuthal_metric, chord_corrected_metric, onoff_metric
 from maskgen.relax.types import Mesh, MetricField
 
 
@@ -39,6 +39,11 @@ class Quality(str, Enum):
 
 #: quality -> (element size as a fraction of the scene length L, relative gradient tol)
 PRESETS = {Quality.DRAFT: (1 / 8, 1e-6), Quality.NORMAL: (1 / 16, 1e-8), Quality.FINE: (1 / 32, 1e-9)}
+#: quality -> the shape accuracy it aims at, a fraction of L (issue 11): a disk whose
+#: estimated discretisation error is above it is refined (:func:`refine_to_accuracy`)
+ACCURACY = {Quality.DRAFT: 0.02, Quality.NORMAL: 0.005, Quality.FINE: 0.0015}
+#: Most subdivisions refining to an accuracy may add (each multiplies the vertices by ~4).
+MAX_REFINEMENTS = 2
 
 
 class Model(str, Enum):
@@ -119,23 +124,38 @@ def _smoothed(seed: np.ndarray, reference: np.ndarray) -> np.ndarray:
 
 
 def disk_scene(design, *, thickness: float, element_size: float,
-               lambda_at: Callable | None = None, quadrature: str = "edges") -> Scene:
-    """Grey-scale disk: graded disk/annulus mesh, azimuthal metric, forward-shape seed."""
+               lambda_at: Callable | None = None, quadrature: str = "edges",
+               mesh: Mesh | None = None, levels: int = 1) -> Scene:
+    """Grey-scale disk: graded disk/annulus mesh, azimuthal metric, forward-shape seed.
+
+    ``mesh`` replaces the disk mesh (of ``element_size`` mm, nested ``levels`` times:
+    :func:`maskgen.relax.mesh.mesh_disk`)."""
     length = design.radius
     t = _check_thickness(thickness, length)
     lam = lambda_at or design.lambda_at
-    mesh = mesh_disk(design.radius, hole=design.hole, size=element_size,
-                     center_size=element_size / 3 if design.hole == 0 else None)
+    if mesh is None:
+        mesh = mesh_disk(design.radius, hole=design.hole, size=element_size, levels=levels,
+                         center_size=element_size / 3 if design.hole == 0 else None)
     metric = azimuthal_metric(mesh, lam, design.nu, t, quadrature=quadrature)
     coarse = (None if mesh.coarse is None
               else azimuthal_metric(mesh.coarse, lam, design.nu, t, quadrature=quadrature))
     shape = design.predicted_shape()
-    R = np.hypot(mesh.points[:, 0], mesh.points[:, 1])
-    psi = np.interp(R, shape.R_mm, shape.psi_mm)
-    z = np.interp(R, shape.R_mm, np.nan_to_num(shape.z_mm, nan=float(np.nanmax(shape.z_mm))))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        scale = np.where(R > 0, psi / np.where(R > 0, R, 1), 0.0)
-    seed = np.column_stack([mesh.points * scale[:, None], -z])
+    z_table = np.nan_to_num(shape.z_mm, nan=float(np.nanmax(shape.z_mm)))
+
+    def forward(xy: np.ndarray) -> np.ndarray:
+        R = np.hypot(xy[..., 0], xy[..., 1])
+        psi = np.interp(R, shape.R_mm, shape.psi_mm)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            scale = np.where(R > 0, psi / np.where(R > 0, R, 1), 0.0)
+        return np.concatenate([xy * scale[..., None], -np.interp(R, shape.R_mm, z_table)[..., None]],
+                              axis=-1)
+
+    seed = forward(mesh.points)
+    if quadrature == "edges":
+        # target lengths as chords of the surface, not arcs (docs/physics.md §5.2)
+        metric = chord_corrected_metric(mesh, metric, forward)
+        if coarse is not None:
+            coarse = chord_corrected_metric(mesh.coarse, coarse, forward)
     return Scene("disk", mesh, metric, seed, "forward isometry", length, t, design=design,
                  predictions={"rim_radius_mm": design.rim_radius, "height_mm": design.height},
                  coarse_metric=coarse)
@@ -180,6 +200,12 @@ def run_preview(scene: Scene, *, model: Model = Model.SHELL, tol: float = 1e-8,
     if model is Model.SHELL and scene.coarse_metric is not None:
         estimate = richardson_estimate(x, ShellEnergy(scene.mesh.coarse, scene.coarse_metric),
                                        scene.length_mm, tol=tol, seed=seed)
+    return _preview_of(scene, x, model, result, energy, estimate)
+
+
+def _preview_of(scene: Scene, x: np.ndarray, model: Model, result, energy: ShellEnergy,
+                estimate) -> Preview:
+    """The Preview of positions ``x``: energies per term and their density per vertex."""
     parts = energy.parts(x)
     faces = scene.mesh.faces
     area = np.abs(scene.mesh.face_areas())
@@ -316,6 +342,8 @@ class RelaxSettings:
     quality: str
     model: Model
     seed: int
+    accuracy: float | None = None   # the shape accuracy asked for, a fraction of L
+    max_refinements: int = MAX_REFINEMENTS
 
 
 def _disk_design(source):
@@ -329,12 +357,15 @@ def _disk_design(source):
 
 def relax_settings(source, *, quality: str = "normal", mesh_size: float | None = None,
                    tol: float | None = None, max_iter: int = 300, thickness: float | None = None,
-                   model: str = "shell", seed: int = 0) -> RelaxSettings:
+                   model: str = "shell", seed: int = 0,
+                   accuracy: float | None = None) -> RelaxSettings:
     """Checked settings for relaxing ``source`` (a Layout or a disk design).
 
     ``quality`` presets the element size (a fraction of the sheet's half-side or the disk
-    radius, :data:`PRESETS`) and the tolerance; ``mesh_size`` (mm) and ``tol`` override
-    them; ``thickness`` defaults to 0.02 of that length.
+    radius, :data:`PRESETS`), the tolerance and the accuracy aimed at (:data:`ACCURACY`);
+    ``mesh_size`` (mm), ``tol`` and ``accuracy`` (a fraction of that length, in
+    [1e-4, 0.5]) override them; ``thickness`` defaults to 0.02 of that length.  An
+    explicit ``mesh_size`` without ``accuracy`` keeps that mesh (no refinement).
     """
     disk = _disk_design(source)
     if disk is not None:
@@ -366,7 +397,14 @@ def relax_settings(source, *, quality: str = "normal", mesh_size: float | None =
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 63:
         raise MaskgenError(f"seed={seed!r} must be an integer in [0, 2**63 - 1]")
     t = thickness if thickness is not None else 0.02 * length
-    return RelaxSettings(name, length, size, tol, max_iter, t, quality.value, model, seed)
+    if accuracy is None:
+        accuracy = None if mesh_size is not None else ACCURACY[quality]
+    elif isinstance(accuracy, bool) or not isinstance(accuracy, (int, float)) \
+            or not (math.isfinite(accuracy) and 1e-4 <= accuracy <= 0.5):
+        raise MaskgenError(f"accuracy={accuracy!r} must be a fraction of the scene length in "
+                           "[0.0001, 0.5] (0.01%-50%)")
+    return RelaxSettings(name, length, size, tol, max_iter, t, quality.value, model, seed,
+                         None if accuracy is None else float(accuracy))
 
 
 def build_scene(source, settings: RelaxSettings) -> Scene:
@@ -392,6 +430,7 @@ class ShapePreview:
     measured: dict
     warnings: tuple[str, ...] = ()
     wall_time_s: float = 0.0
+    refinements: int = 0   # subdivisions made to reach settings.accuracy
 
     @property
     def name(self) -> str:
@@ -409,6 +448,9 @@ class ShapePreview:
         if self.preview.result is not None:
             seed_text = ("flat sheet" if sc.seed_name == "flat" else sc.seed_name
                          if "isometry" in sc.seed_name else f"{sc.seed_name} isometry")
+            if self.refinements:
+                return (f"shell relaxation (stretch + bend) started from the {seed_text}, the mesh "
+                        f"subdivided {self.refinements}x to reach the accuracy asked for")
             return (f"shell relaxation (stretch + bend) started from the {seed_text}"
                     + (", smoothed" if sc.start is not None else ""))
         return (f"exact {sc.seed_name}" if "isometry" in sc.seed_name
@@ -442,14 +484,18 @@ class ShapePreview:
             "iterations": res.nit if res is not None else 0,
             "wall_time_s": self.wall_time_s, "solver_time_s": res.wall_time_s if res is not None else 0.0,
             "vertices": sc.mesh.n_vertices, "faces": sc.mesh.n_faces,
-            "min_angle_deg": sc.mesh.min_angle_deg, "element_size_mm": st.element_size_mm,
-            "quality": st.quality, "tolerance": st.tolerance, "thickness_mm": st.thickness_mm,
+            "min_angle_deg": sc.mesh.min_angle_deg,
+            "element_size_mm": st.element_size_mm / 2 ** self.refinements,
+            "quality": st.quality, "accuracy_requested_relative": st.accuracy,
+            "refinements": self.refinements, "tolerance": st.tolerance, "thickness_mm": st.thickness_mm,
             "length_mm": sc.length_mm,
             **{f"{name}_energy": value for name, value in pv.energies.items()},
             "energy_units": "mu * mm^3 (mu: 3D shear modulus)",
             "final_gradient_norm": res.grad_norm if res is not None else None,
             "final_gradient_relative": res.grad_rel if res is not None else None,
             **_estimate_keys(pv.estimate),
+            "shape_error": _shape_error_key(self.measured, sc),
+            "estimated_discretisation_error": _discretisation_key(pv.estimate, sc, res),
             "measured": self.measured, "predictions": sc.predictions,
             "warnings": list(self.warnings), "outputs": [str(p) for p in outputs],
         }
@@ -470,9 +516,42 @@ def _estimate_keys(estimate) -> dict:
             "shape_error_estimate_rms_mm": estimate.rms_mm,
             "shape_error_estimate_relative": estimate.max_relative,
             "shape_error_estimate_method": (
-                f"Richardson: |x_h - x_2h| / (2^p - 1), p = {estimate.order:g}, against the "
+                f"Richardson: F_s |x_h - x_2h| / (2^p - 1), p = {estimate.order:g}, "
+                f"F_s = {estimate.safety:g}, against the "
                 f"{estimate.coarse_vertices}-vertex mesh this one subdivides"
                 + ("" if estimate.coarse_result.success else " (the coarse relaxation did not converge)"))}
+
+
+def _shape_error_key(measured: dict, scene: Scene) -> dict:
+    """The report's ``shape_error``: distance from the known answer after a rigid alignment."""
+    if "shape_error_max_mm" not in measured:
+        return {"max_mm": None, "rms_mm": None, "max_relative": None, "rms_relative": None,
+                "against": None, "why_none": "this scene has no known isometry to compare with"}
+    against = ("the designed surface (the disk's forward isometry)" if scene.kind == "disk"
+               else f"the {scene.seed_name} isometry (the t -> 0 shape, folds included)")
+    return {"max_mm": measured["shape_error_max_mm"], "rms_mm": measured["shape_error_rms_mm"],
+            "max_relative": measured["shape_error_max_mm"] / scene.length_mm,
+            "rms_relative": measured["shape_error_rms_mm"] / scene.length_mm,
+            "against": against, "length_mm": scene.length_mm,
+            "method": "vertex distances after the best rigid superposition (Kabsch)"}
+
+
+def _discretisation_key(estimate, scene: Scene, result) -> dict:
+    """The report's ``estimated_discretisation_error`` (Richardson, docs/physics.md §5.4)."""
+    if estimate is None:
+        why = ("no relaxation (isometry model)" if result is None else
+               "the mesh is not nested (on/off layouts are meshed once; only disk scenes carry "
+               "a coarse mesh to compare with)")
+        return {"max_mm": None, "rms_mm": None, "max_relative": None, "rms_relative": None,
+                "why_none": why}
+    return {"max_mm": estimate.max_mm, "rms_mm": estimate.rms_mm,
+            "max_relative": estimate.max_relative,
+            "rms_relative": estimate.rms_mm / scene.length_mm, "length_mm": scene.length_mm,
+            "order_assumed": estimate.order, "safety_factor": estimate.safety,
+            "coarse_vertices": estimate.coarse_vertices,
+            "coarse_converged": bool(estimate.coarse_result.success),
+            "method": "F_s |x_h - x_2h| / (2^p - 1) against a relaxation on the mesh this one "
+                      "subdivides (Richardson, with Roache's safety factor F_s)"}
 
 
 def _jsonable(v):
@@ -491,13 +570,52 @@ def run_scene(scene: Scene, settings: RelaxSettings, *, warnings=(), callback=No
     t0 = time.perf_counter() if started is None else started
     pv = run_preview(scene, model=settings.model, tol=settings.tolerance,
                      max_iter=settings.max_iter, seed=settings.seed, callback=callback)
+    pv, refinements = refine_to_accuracy(pv, settings, callback=callback)
     wall = time.perf_counter() - t0
-    return ShapePreview(settings, scene, pv, measure(pv), tuple(warnings), wall)
+    return ShapePreview(settings, pv.scene, pv, measure(pv), tuple(warnings), wall, refinements)
+
+
+def refine_to_accuracy(preview: Preview, settings: RelaxSettings, *, callback=None,
+                       max_vertices: int = 60_000) -> tuple[Preview, int]:
+    """Subdivide a disk preview's mesh until its estimated discretisation error is within
+    ``settings.accuracy`` (a fraction of L), at most ``settings.max_refinements`` times.
+
+    Each round relaxes on :func:`~maskgen.relax.mesh.subdivide`'s mesh, started from the
+    previous answer carried over (a few Newton steps), and the previous answer is the
+    Richardson estimate's coarse solution: no extra coarse solve.  Refinement is uniform
+    (nested meshes keep the estimate vertex-by-vertex).  Returns the final preview and
+    the number of subdivisions made; other scenes are returned as they are.
+    """
+    from maskgen.relax._mesh_refine import prolong, subdivide
+    from maskgen.relax.estimate import estimate_from
+
+    rounds = 0
+    while (settings.accuracy is not None and preview.estimate is not None
+           and preview.result is not None and preview.result.success
+           and preview.scene.kind == "disk" and rounds < settings.max_refinements
+           and preview.estimate.max_relative > settings.accuracy
+           and 4 * preview.scene.mesh.n_vertices <= max_vertices):
+        sc, d = preview.scene, preview.scene.design
+        circles = (d.radius,) + ((d.hole,) if d.hole > 0 else ())
+        fine = subdivide(sc.mesh, circles=circles)
+        new = disk_scene(d, thickness=sc.thickness_mm, element_size=settings.element_size_mm
+                         / 2 ** (rounds + 1), mesh=fine)
+        new = replace(new, coarse_metric=None)
+        energy = ShellEnergy(new.mesh, new.metric)
+        result = relax(energy, prolong(sc.mesh, preview.x), tol=settings.tolerance,
+                       max_iter=settings.max_iter, seed=settings.seed, perturb=0.0,
+                       callback=callback)
+        estimate = estimate_from(result.x[:sc.mesh.n_vertices], preview.result, sc.length_mm,
+                                 order=preview.estimate.order, safety=preview.estimate.safety)
+        preview = _preview_of(new, result.x, preview.model, result, energy, estimate)
+        rounds += 1
+    return preview, rounds
 
 
 def relax_scene(source, *, quality: str = "normal", mesh_size: float | None = None,
                 tol: float | None = None, max_iter: int = 300, thickness: float | None = None,
-                model: str = "shell", seed: int = 0, callback=None) -> ShapePreview:
+                model: str = "shell", seed: int = 0, accuracy: float | None = None,
+                callback=None) -> ShapePreview:
     """The shape a design takes, by shell relaxation: one call for ``maskgen relax``.
 
     ``source`` is a :class:`~maskgen.layout.Layout` or a disk design
@@ -508,7 +626,8 @@ def relax_scene(source, *, quality: str = "normal", mesh_size: float | None = No
 
     t0 = time.perf_counter()
     settings = relax_settings(source, quality=quality, mesh_size=mesh_size, tol=tol,
-                              max_iter=max_iter, thickness=thickness, model=model, seed=seed)
+                              max_iter=max_iter, thickness=thickness, model=model, seed=seed,
+                              accuracy=accuracy)
     disk = _disk_design(source)
     warnings = disk[1] if disk is not None else []
     return run_scene(build_scene(source, settings), settings, warnings=warnings, callback=callback,

@@ -21,7 +21,21 @@ from maskgen.sweep import SweepCommand, run_sweep, sweep_options
 
 #: The relax options' names in the library's messages, and their flags.
 RELAX_FLAGS = {"thickness": "--thickness", "mesh_size": "--mesh-size", "tol": "--tol",
-               "max_iter": "--max-iter", "quality": "--quality", "model": "--model", "seed": "--seed"}
+               "max_iter": "--max-iter", "quality": "--quality", "model": "--model", "seed": "--seed",
+               "accuracy": "--accuracy"}
+
+
+def _accuracy(ctx, param, value):
+    """``--accuracy 0.3%`` or ``0.003``: a fraction of the scene length."""
+    if value is None:
+        return None
+    text = value.strip()
+    try:
+        number = float(text[:-1]) / 100 if text.endswith("%") else float(text)
+    except ValueError:
+        raise click.BadParameter(f"--accuracy={value!r} must be a fraction of the scene length "
+                                 "like 0.3% or 0.003") from None
+    return number
 
 
 def _scene(ctx, args: tuple[str, ...]):
@@ -55,6 +69,12 @@ def _scene(ctx, args: tuple[str, ...]):
     return build_layout(head, p)
 
 
+#: What each preset delivers, measured (bench/RESULTS.md, relax_tradeoff, 2026-12-15).
+QUALITY_HELP = ("Mesh size, solver tolerance and accuracy preset: draft L/8, 1e-6, aims at 2% of L; "
+                "normal L/16, 1e-8, 0.5%; fine L/32, 1e-9, 0.15% (disks are subdivided until "
+                "their estimated error is within it).")
+
+
 @click.command(cls=SweepCommand,
                context_settings={"ignore_unknown_options": True, "allow_interspersed_args": False},
                help="""Preview the activated shape of a design by shell relaxation.
@@ -74,8 +94,13 @@ Examples:
 @click.option("--thickness", type=float, default=None,
               help="Sheet thickness, mm. [default: 0.02 x the scene length (half the sheet side, or the disk radius)]")
 @click.option("--quality", type=click.Choice(["draft", "normal", "fine"]), default="normal", show_default=True,
-              help="Mesh size and solver tolerance preset (draft: L/8, 1e-6; normal: L/16, 1e-8; fine: L/32, 1e-9).")
-@click.option("--mesh-size", type=float, default=None, help="Element size, mm (overrides --quality's).")
+              help=QUALITY_HELP)
+@click.option("--accuracy", type=str, default=None, callback=_accuracy,
+              help="Shape accuracy to reach, a fraction of the scene length L (0.3% or 0.003; "
+                   "0.01%-50%): a disk is subdivided (up to twice) until its estimated "
+                   "discretisation error is within it. [default: the --quality preset's]")
+@click.option("--mesh-size", type=float, default=None,
+              help="Element size, mm (overrides --quality's; no refinement unless --accuracy).")
 @click.option("--tol", type=float, default=None, help="Relative gradient tolerance (overrides --quality's).")
 @click.option("--max-iter", type=int, default=300, show_default=True,
               help="Newton iteration limit, 1-100000.")
@@ -92,8 +117,8 @@ Examples:
 @sweep_options
 @click.argument("scene", nargs=-1, type=click.UNPROCESSED)
 @click.pass_context
-def relax(ctx, thickness, quality, mesh_size, tol, max_iter, model, seed, outs, report, force, scene,
-          sweep=(), scheduler=None):
+def relax(ctx, thickness, quality, accuracy, mesh_size, tol, max_iter, model, seed, outs, report, force,
+          scene, sweep=(), scheduler=None):
     if sweep:
         sys.exit(run_sweep(ctx, sweep, scheduler, "output/relax-sweep"))
     from maskgen.scenes import build_scene, relax_settings, run_scene, shape_format_for
@@ -101,7 +126,8 @@ def relax(ctx, thickness, quality, mesh_size, tol, max_iter, model, seed, outs, 
     speak_flags(ctx, (), RELAX_FLAGS)
     source = _scene(ctx, tuple(scene))
     settings = relax_settings(source, quality=quality, mesh_size=mesh_size, tol=tol,
-                              max_iter=max_iter, thickness=thickness, model=model, seed=seed)
+                              max_iter=max_iter, thickness=thickness, model=model, seed=seed,
+                              accuracy=accuracy)
     name = settings.name
     outs = [Path(p) for p in outs] or [Path("output") / f"{name}-shape.ply", Path("output") / f"{name}-shape.png"]
     try:
@@ -123,6 +149,13 @@ def relax(ctx, thickness, quality, mesh_size, tol, max_iter, model, seed, outs, 
     warnings = list(getattr(source, "warnings", ()))
     shape = run_scene(sc, settings, warnings=warnings, callback=progress, started=t0)
     res = shape.preview.result
+    if shape.refinements:
+        click.echo(f"  refined {shape.refinements}x to {shape.scene.mesh.n_vertices} vertices for "
+                   f"--accuracy {100 * settings.accuracy:g}%", err=True)
+    est = shape.preview.estimate
+    if est is not None:
+        click.echo(f"  estimated discretisation error {est.max_mm:.3g} mm "
+                   f"({100 * est.max_relative:.3g}% of L = {shape.scene.length_mm:g} mm)", err=True)
     if res is not None:
         click.echo(f"  {res.status.value}: {res.message}", err=True)
     blobs = [fmt.write(shape, tuple(scene)) for fmt in fmts]

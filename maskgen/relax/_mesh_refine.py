@@ -22,6 +22,25 @@ from maskgen.relax._mesh_conform import triangle_angles_deg
 from maskgen.relax.types import Mesh
 
 
+def _edges(faces: np.ndarray, n: int):
+    """Unique edges ``(a, b)`` in the order :func:`subdivide` numbers their midpoints,
+    each face edge's index into them (F * 3,) and each edge's face count."""
+    tail = faces.ravel()
+    head = faces[:, [1, 2, 0]].ravel()                  # face edges 01, 12, 20
+    key = np.minimum(tail, head) * n + np.maximum(tail, head)
+    _, first, inverse, count = np.unique(key, return_index=True, return_inverse=True,
+                                         return_counts=True)
+    return tail[first], head[first], inverse, count
+
+
+def prolong(mesh: Mesh, x: np.ndarray) -> np.ndarray:
+    """``x (N, ...)`` on ``mesh`` carried to ``subdivide(mesh)``: midpoints get the mean of
+    their edge's ends (the coarse vertices keep theirs, first)."""
+    a, b, _, _ = _edges(mesh.faces, mesh.n_vertices)
+    x = np.asarray(x, float)
+    return np.concatenate([x, 0.5 * (x[a] + x[b])])
+
+
 def subdivide(mesh: Mesh, *, circles: tuple[float, ...] = ()) -> Mesh:
     """Split every face of ``mesh`` into four (see the module docstring).
 
@@ -41,12 +60,7 @@ def subdivide(mesh: Mesh, *, circles: tuple[float, ...] = ()) -> Mesh:
         ``coarse`` the input mesh.
     """
     faces, n = mesh.faces, mesh.n_vertices
-    tail = faces.ravel()
-    head = faces[:, [1, 2, 0]].ravel()                  # face edges 01, 12, 20
-    key = np.minimum(tail, head) * n + np.maximum(tail, head)
-    unique, first, inverse, count = np.unique(key, return_index=True, return_inverse=True,
-                                              return_counts=True)
-    a, b = tail[first], head[first]
+    a, b, inverse, count = _edges(faces, n)
     mid = 0.5 * (mesh.points[a] + mesh.points[b])
     if circles:
         radius = np.hypot(*mesh.points.T)

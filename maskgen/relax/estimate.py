@@ -10,10 +10,13 @@ Two numbers a preview needs (docs/physics.md §5.4):
   (:func:`maskgen.relax.mesh.subdivide`; the coarse vertices are the fine mesh's first
   ones) and compared with the preview vertex by vertex.  With ``e_h`` the error on a
   mesh of size h and convergence of order ``p``, ``|x_h - x_2h| ~ (2^p - 1) e_h``: the
-  estimate is ``|x_h - x_2h| / (2^p - 1)`` for an assumed order ``p``.  The default
-  ``p = 1`` (the lowest order the relaxer shows anywhere, at the free rim and at
-  irregular vertices) makes it an upper bound where convergence is faster; tests
-  check that it bounds the true error on closed-form targets.
+  estimate is ``F_s |x_h - x_2h| / (2^p - 1)`` for an assumed order ``p`` and Roache's
+  safety factor ``F_s = 1.25`` (the grid convergence index: P. J. Roache, "Perspective:
+  a method for uniform reporting of grid refinement studies", J. Fluids Eng. 116, 1994).
+  The default ``p = 1`` (the lowest order the relaxer shows anywhere: at a cone's apex,
+  at the free rim and at irregular vertices) makes it an upper bound where convergence
+  is faster; tests check that it bounds the true error on closed-form targets (the
+  disk cone, whose apex converges at first order, needs the safety factor).
 """
 from __future__ import annotations
 
@@ -74,6 +77,10 @@ def shape_error(x: np.ndarray, target: np.ndarray, length_mm: float) -> ShapeErr
                       length_mm=float(length_mm))
 
 
+#: Roache's safety factor for a Richardson estimate from a study of three grids or more.
+SAFETY = 1.25
+
+
 @dataclass(frozen=True)
 class ErrorEstimate:
     """Richardson-type estimate of a relaxed shape's discretisation error.
@@ -87,6 +94,8 @@ class ErrorEstimate:
         The measured fine-coarse difference it comes from.
     order : float
         The convergence order assumed.
+    safety : float
+        The safety factor applied.
     coarse_vertices : int
     coarse_result : RelaxResult
         The coarse relaxation (its ``success`` says whether the estimate is sound).
@@ -96,6 +105,7 @@ class ErrorEstimate:
     rms_mm: float
     difference: ShapeError
     order: float
+    safety: float
     coarse_vertices: int
     coarse_result: Any
 
@@ -105,7 +115,8 @@ class ErrorEstimate:
 
 
 def richardson_estimate(x_fine: np.ndarray, coarse_energy, length_mm: float, *,
-                        order: float = 1.0, tol: float = 1e-9, max_iter: int = 100,
+                        order: float = 1.0, safety: float = SAFETY, tol: float = 1e-9,
+                        max_iter: int = 100,
                         seed: int = 0) -> ErrorEstimate:
     """Estimate the discretisation error of ``x_fine`` from a relaxation on the coarse mesh.
 
@@ -120,7 +131,9 @@ def richardson_estimate(x_fine: np.ndarray, coarse_energy, length_mm: float, *,
         Scene length for the relative values, mm.
     order : float
         Assumed convergence order ``p`` (> 0): the estimate is the fine-coarse
-        difference divided by ``2**p - 1``.
+        difference times ``safety / (2**p - 1)``.
+    safety : float
+        Roache's safety factor (>= 1).
     tol, max_iter, seed
         For the coarse relaxation (:func:`maskgen.relax.relax`), which starts from
         the fine shape at the coarse vertices and so takes a few Newton steps.
@@ -134,8 +147,16 @@ def richardson_estimate(x_fine: np.ndarray, coarse_energy, length_mm: float, *,
     if x_fine.ndim != 2 or len(x_fine) < n:
         raise GeometryError(f"x_fine must have at least the coarse mesh's {n} vertices")
     result = relax(coarse_energy, x_fine[:n], tol=tol, max_iter=max_iter, seed=seed, perturb=0.0)
-    diff = shape_error(result.x, x_fine[:n], length_mm)
-    factor = 1.0 / (2.0 ** order - 1.0)
+    return estimate_from(x_fine[:n], result, length_mm, order=order, safety=safety)
+
+
+def estimate_from(x_fine_at_coarse: np.ndarray, coarse_result, length_mm: float, *,
+                  order: float = 1.0, safety: float = SAFETY) -> ErrorEstimate:
+    """The estimate from a fine answer at the coarse vertices and the coarse relaxation."""
+    if not (isinstance(safety, (int, float)) and math.isfinite(safety) and safety >= 1):
+        raise GeometryError(f"safety={safety!r} must be a finite number >= 1")
+    diff = shape_error(coarse_result.x, x_fine_at_coarse, length_mm)
+    factor = safety / (2.0 ** order - 1.0)
     return ErrorEstimate(max_mm=diff.max_mm * factor, rms_mm=diff.rms_mm * factor,
-                         difference=diff, order=float(order), coarse_vertices=n,
-                         coarse_result=result)
+                         difference=diff, order=float(order), safety=float(safety),
+                         coarse_vertices=len(x_fine_at_coarse), coarse_result=coarse_result)

@@ -143,7 +143,12 @@ def edge_lengths_metric(points: np.ndarray, faces: np.ndarray,
     xy = p[:, None, :] + _GAUSS_S[None, :, None] * e[:, None, :]       # (E, 3, 2)
     g = metric_at(xy)                                                  # (E, 3, 2, 2)
     length = np.sqrt(np.einsum("ea,eqab,eb->eq", e, g, e)) @ _GAUSS_W
-    l2 = (length ** 2)[inverse].reshape(-1, 3)
+    return _flat_metric_of_lengths(points, faces, (length ** 2)[inverse].reshape(-1, 3))
+
+
+def _flat_metric_of_lengths(points: np.ndarray, faces: np.ndarray, l2: np.ndarray) -> np.ndarray:
+    """Cartesian ``(F, 2, 2)`` flat metric with squared edge lengths ``l2 (F, 3)``
+    (edges 01, 12, 20), ``abar = E^-T abar_e E^-1`` (see :func:`edge_lengths_metric`)."""
     l01, l12, l20 = l2[:, 0], l2[:, 1], l2[:, 2]
     abar_e = np.empty((len(faces), 2, 2))
     abar_e[:, 0, 0], abar_e[:, 1, 1] = l01, l20
@@ -155,6 +160,58 @@ def edge_lengths_metric(points: np.ndarray, faces: np.ndarray,
     det = abar_e[:, 0, 0] * abar_e[:, 1, 1] - abar_e[:, 0, 1] ** 2
     abar[~(det > 0)] = np.nan
     return abar
+
+
+def chord_corrected_metric(mesh: Mesh, metric: MetricField,
+                           surface: Callable[[np.ndarray], np.ndarray]) -> MetricField:
+    """The target metric with each edge's length along the surface replaced by its chord.
+
+    :func:`edge_lengths_metric` gives an edge the length of the surface curve over the
+    straight reference segment; the flat triangle's edge is the straight chord between
+    its ends, shorter by ``kappa^2 l^3 / 24`` where that curve bends with curvature
+    ``kappa`` (normal and geodesic).  That O(h^2) excess, larger where elements are
+    larger, makes a graded mesh stretch unevenly.  It is removed using a surface close
+    to the answer (docs/physics.md §5.2)::
+
+        l_chord = l - excess,   excess = 4/3 (|X(m) - X(p)| + |X(q) - X(m)| - |X(q) - X(p)|)
+
+    ``m`` the segment's midpoint: the two-chord polygon recovers 3/4 of a smooth
+    curve's excess over its chord.  Only the curvature of ``X`` enters, so an error in
+    it changes the lengths at O(h^2) times that error, never at first order.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Reference mesh, mm.
+    metric : MetricField
+        Per-face target metric (edge lengths ``l^2 = e^T abar e`` per face).
+    surface : callable
+        ``xy (..., 2) mm -> (..., 3) mm``, a surface close to the answer (for a disk, its
+        forward isometry).
+
+    Returns
+    -------
+    MetricField
+        Same thickness; a face whose corrected lengths fail the triangle inequality keeps
+        its metric.
+    """
+    mesh = _check_mesh(mesh)
+    faces, corners = mesh.faces, mesh.points[mesh.faces]
+    l2 = np.empty((mesh.n_faces, 3))
+    for k, (a, b) in enumerate(((0, 1), (1, 2), (2, 0))):
+        p, q = corners[:, a], corners[:, b]
+        xp, xm, xq = (np.asarray(surface(v), float) for v in (p, 0.5 * (p + q), q))
+        if xp.shape != (mesh.n_faces, 3) or not np.all(np.isfinite(xp)):
+            raise GeometryError("surface(xy) must map (F, 2) mm to finite (F, 3) mm")
+        excess = (np.linalg.norm(xm - xp, axis=1) + np.linalg.norm(xq - xm, axis=1)
+                  - np.linalg.norm(xq - xp, axis=1)) * (4 / 3)
+        length = np.sqrt(np.einsum("fa,fab,fb->f", q - p, metric.abar, q - p))
+        l2[:, k] = np.maximum(length - excess, 0.0) ** 2
+    abar = _flat_metric_of_lengths(mesh.points, faces, l2)
+    ok = np.isfinite(abar[:, 0, 0])
+    out = metric.abar.copy()
+    out[ok] = abar[ok]
+    return MetricField(abar=out, thickness=metric.thickness)
 
 
 def _boundary_vertices(faces: np.ndarray, n: int) -> np.ndarray:

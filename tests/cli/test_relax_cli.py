@@ -69,6 +69,8 @@ def test_relax_template(run):
     (["relax", "--out", "x.stl", "cone"], ".stl"),
     (["relax", "cone", "--lambda", "-2"], "--lambda=-2"),
     (["relax", "--mesh-size", "0", "cone"], "--mesh-size=0"),
+    (["relax", "--accuracy", "3x", "cone"], "--accuracy='3x'"),
+    (["relax", "--accuracy", "80%", "cone"], "--accuracy=0.8"),
 ])
 def test_relax_bad_input(run, args, needle):
     res = run(*args)

@@ -253,3 +253,37 @@ def test_edge_metric_is_second_order_where_centroid_samples_are_first_order():
 def test_azimuthal_bad_input(disk, profile, nu, quadrature, match):
     with pytest.raises(GeometryError, match=match):
         azimuthal_metric(disk, profile, nu, 1.0, quadrature=quadrature)
+
+
+def test_chord_correction_turns_arc_lengths_into_chords():
+    # a flat sheet wrapped on a cylinder of radius rho: every target (arc) length is the
+    # reference length; the flat faces' edges are the chords, shorter by O(h^2)
+    from maskgen.relax.mesh import mesh_polygon
+    from maskgen.relax.metric import chord_corrected_metric
+    from maskgen.relax.types import MetricField
+    from shapely.geometry import box
+
+    rho = 3.0
+    errors = []
+    for size in (0.8, 0.4):
+        mesh = mesh_polygon(box(-2, -2, 2, 2), size=size)
+        flat = MetricField(abar=np.broadcast_to(np.eye(2), (mesh.n_faces, 2, 2)).copy(),
+                           thickness=np.full(mesh.n_faces, 0.1))
+        def surface(xy):
+            return np.stack([rho * np.sin(xy[..., 0] / rho), xy[..., 1],
+                             rho * (1 - np.cos(xy[..., 0] / rho))], axis=-1)
+
+        fixed = chord_corrected_metric(mesh, flat, surface)
+        worst = []
+        for metric in (flat, fixed):
+            for a, b in ((0, 1), (1, 2), (2, 0)):
+                e = mesh.points[mesh.faces[:, b]] - mesh.points[mesh.faces[:, a]]
+                length = np.sqrt(np.einsum("fa,fab,fb->f", e, metric.abar, e))
+                chord = np.linalg.norm(surface(mesh.points[mesh.faces[:, b]])
+                                       - surface(mesh.points[mesh.faces[:, a]]), axis=1)
+                worst.append(np.max(np.abs(length / chord - 1)))
+        errors.append((max(worst[:3]), max(worst[3:])))
+    (arc_h, chord_h), (arc_h2, chord_h2) = errors
+    assert chord_h < 0.01 * arc_h and chord_h2 < 0.01 * arc_h2
+    assert arc_h / arc_h2 == pytest.approx(4, rel=0.3)      # arc excess O(h^2)
+    assert chord_h / chord_h2 > 12                          # what is left: O(h^4)

@@ -1,0 +1,194 @@
+"""Inverse design against what is known (issue 13's validations), with timings.
+
+Cases (``python bench/design_validation.py [CASE ...]``; all by default):
+
+sphere   azimuthal disk R = 10 mm, sphere-cap target of radius A, from uniform
+         lam_par: the recovered lam_par(R) against the closed form of paper eqs 9-10
+         (maskgen.disk.closed_forms.sphere_R, lam = A sin(rho/A) / R), RMS relative.
+cone     azimuthal disk, cone target of half-angle alpha, from uniform 0.95: the
+         recovered field against the uniform lam = (sin alpha)^(1/(1+nu)).
+bump     monodomain 20 mm square, Gaussian bump of height 10 % of its width
+         (width = +-2 sigma = 10 mm, height 1 mm): RMS gap / height.
+dimples  monodomain 20 mm square, 2 x 2 dimples, pitch 10 mm, depth 1 mm.
+timing   the bump at the CLI's normal settings: wall and CPU time per design
+         evaluation (relaxation + adjoint) against one relaxation from scratch of
+         the final design at the same mesh.
+
+Each case appends its rows to bench/RESULTS.md when it ends (machine loaded: the
+other engineers share the 2 cores; CPU time is given beside wall time).
+"""
+from __future__ import annotations
+
+import platform
+import sys
+import time
+from datetime import date
+from pathlib import Path
+
+import numpy as np
+
+from maskgen.design.objective import bump, cone, dimples, sphere
+from maskgen.design.optimize import DesignProblem, optimise_design
+from maskgen.design.setup import make_mesh
+from maskgen.design.space import design_space, director_angle
+from maskgen.disk.closed_forms import sphere_R
+from maskgen.relax import MetricField, ShellEnergy, relax
+
+RESULTS = Path(__file__).with_name("RESULTS.md")
+NU = 0.5
+
+
+def _header(name: str) -> str:
+    return (f"\n## {name} ({date.today().isoformat()}, {platform.machine()}, 2 cores, python "
+            f"{platform.python_version()})\n")
+
+
+def _append(name: str, command: str, lines: list[str]) -> None:
+    text = _header(name) + f"\n`{command}` (machine shared with other engineers: load "\
+        f"{_load()}; CPU time beside wall time)\n\n" + "\n".join(lines) + "\n"
+    with RESULTS.open("a", encoding="utf-8") as fh:
+        fh.write(text)
+    print(text)
+
+
+def _load() -> str:
+    try:
+        return Path("/proc/loadavg").read_text().split()[0]
+    except OSError:
+        return "?"
+
+
+def _run(problem, p0, bounds, max_iter):
+    cpu = time.process_time()
+    res = optimise_design(problem, p0, bounds=bounds, max_iter=max_iter,
+                          callback=lambda k, ev: print(f"  {k:3d} rms {ev.distance.rms:.4g} mm "
+                                                       f"nit {ev.relax_nit}", flush=True))
+    return res, time.process_time() - cpu
+
+
+def case_sphere() -> list[str]:
+    rows = ["| R mm | A mm | mesh mm | t mm | nodes | lam RMS error vs eqs 9-10 | max | gap RMS / height "
+            "| iterations / relaxations | wall s | CPU s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    R0 = 10.0
+    rho = np.linspace(1e-9, 40, 40001)
+    for A, size, t, res_mm in ((16.0, 1.5, 0.1, 1.25), (12.0, 1.0, 0.05, 1.0)):
+        mesh = make_mesh("disk", 2 * R0, size)
+        space = design_space(mesh, phi=director_angle("azimuthal"), nu=NU, nodes="radial",
+                             resolution=res_mm)
+        problem = DesignProblem(space, sphere(curvature_radius=A, extent=R0), thickness=t)
+        result, cpu = _run(problem, np.full(space.n_params, 0.9), (0.4786, 1.0), 80)
+        Rr = sphere_R(rho, A)
+        ok = np.isfinite(Rr)
+        r_nodes = np.minimum(space.node_xy[:, 0], np.hypot(*mesh.points.T).max())
+        exact = np.interp(r_nodes, Rr[ok], (A * np.sin(rho / A) / Rr)[ok])
+        err = result.p / exact - 1
+        rows.append(f"| {R0:g} | {A:g} | {size:g} ({mesh.n_vertices} vertices) | {t:g} | "
+                    f"{space.n_params} radial | {100 * np.sqrt(np.mean(err ** 2)):.3f} % | "
+                    f"{100 * np.abs(err).max():.3f} % | {100 * result.rms_rel:.3f} % | "
+                    f"{result.nit} / {result.nfev} | {result.wall_time_s:.1f} | {cpu:.1f} |")
+    return rows
+
+
+def case_cone() -> list[str]:
+    rows = ["| alpha deg | lam exact | lam recovered mean | RMS deviation from uniform exact | max "
+            "| gap RMS / height | iterations / relaxations | wall s | CPU s |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    R0 = 10.0
+    for lam in (0.85, 0.7):
+        alpha = np.degrees(np.arcsin(lam ** (1 + NU)))
+        mesh = make_mesh("disk", 2 * R0, 1.25)
+        space = design_space(mesh, phi=director_angle("azimuthal"), nu=NU, nodes="radial",
+                             resolution=1.25)
+        problem = DesignProblem(space, cone(half_angle_deg=alpha, extent=R0), thickness=0.1)
+        result, cpu = _run(problem, np.full(space.n_params, 0.95), (0.4786, 1.0), 80)
+        exact = np.sin(np.radians(alpha)) ** (1 / (1 + NU))
+        err = result.p / exact - 1
+        rows.append(f"| {alpha:.3f} | {exact:.4f} | {result.p.mean():.4f} | "
+                    f"{100 * np.sqrt(np.mean(err ** 2)):.3f} % | {100 * np.abs(err).max():.3f} % | "
+                    f"{100 * result.rms_rel:.3f} % | {result.nit} / {result.nfev} | "
+                    f"{result.wall_time_s:.1f} | {cpu:.1f} |")
+    return rows
+
+
+def _monodomain(target, settings) -> list[str]:
+    rows = []
+    for size, t, res_mm, smooth, bounds in settings:
+        mesh = make_mesh("square", 20.0, size)
+        space = design_space(mesh, phi=director_angle("x"), nu=NU, nodes="grid", resolution=res_mm)
+        problem = DesignProblem(space, target, thickness=t, smoothness=smooth)
+        lo, hi = bounds
+        h = np.abs(target(space.node_xy)[0]) / target.height
+        p0 = lo + (hi - lo) * (0.5 + 0.33 * np.clip(h, 0, 1))
+        result, cpu = _run(problem, p0, bounds, 60)
+        rows.append(f"| {size:g} ({mesh.n_vertices}) | {t:g} | {res_mm:g} ({space.n_params}) | "
+                    f"{smooth:g} | [{lo:g}, {hi:g}] | {100 * result.rms_rel:.2f} % | "
+                    f"{100 * result.max_rel:.2f} % | [{result.lam_face.min():.3f}, "
+                    f"{result.lam_face.max():.3f}] | {result.status} {result.nit} / {result.nfev} | "
+                    f"{result.wall_time_s:.1f} | {cpu:.1f} |")
+    return rows
+
+
+MONO_HEAD = ["| mesh mm (vertices) | t mm | design grid mm (values) | smoothness | lam bounds "
+             "| gap RMS / height | max / height | lam used | status it / relax | wall s | CPU s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+
+
+def case_bump() -> list[str]:
+    target = bump(height=1.0, width=10.0)
+    return MONO_HEAD + _monodomain(target, [(1.25, 0.2, 4.0, 0.0, (0.4786, 1.0)),
+                                            (1.25, 0.2, 2.5, 0.0, (0.7, 1.0))])
+
+
+def case_dimples() -> list[str]:
+    target = dimples(nx=2, ny=2, pitch=10.0, depth=1.0)
+    return MONO_HEAD + _monodomain(target, [(1.25, 0.2, 4.0, 0.0, (0.4786, 1.0)),
+                                            (1.25, 0.2, 2.5, 0.0, (0.7, 1.0))])
+
+
+def case_timing() -> list[str]:
+    target = bump(height=1.0, width=10.0)
+    mesh = make_mesh("square", 20.0, 20.0 / 16)
+    space = design_space(mesh, phi=director_angle("x"), nu=NU, nodes="grid", resolution=4.0)
+    problem = DesignProblem(space, target, thickness=0.2)
+    lo, hi = 0.4786, 1.0
+    h = np.abs(target(space.node_xy)[0]) / target.height
+    p0 = lo + (hi - lo) * (0.5 + 0.33 * np.clip(h, 0, 1))
+    result, cpu = _run(problem, p0, (lo, hi), 60)
+    evals = np.array([[e["relax_s"], e["adjoint_s"]] for e in result.history])
+    shell = ShellEnergy(mesh, MetricField(space.metric(result.p), problem.thickness))
+    x0 = np.column_stack([mesh.points, target(mesh.points)[0]])
+    c0, w0 = time.process_time(), time.perf_counter()
+    cold = relax(shell, x0, tol=1e-10)
+    cold_cpu, cold_wall = time.process_time() - c0, time.perf_counter() - w0
+    per_eval = evals.sum(1).mean()
+    per_iter = evals.sum() / max(result.nit, 1)
+    return ["| vertices | design values | evaluations / iterations | mean relax s (warm) | mean adjoint s "
+            "| per evaluation s | per iteration s | one cold relaxation s (CPU s, Newton steps) "
+            "| per iteration / cold | total wall s | total CPU s |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
+            f"| {mesh.n_vertices} | {space.n_params} | {result.nfev} / {result.nit} | "
+            f"{evals[:, 0].mean():.3f} | {evals[:, 1].mean():.3f} | {per_eval:.3f} | {per_iter:.3f} | "
+            f"{cold_wall:.3f} ({cold_cpu:.3f}, {cold.nit}) | {per_iter / cold_wall:.2f} | "
+            f"{result.wall_time_s:.1f} | {cpu:.1f} |",
+            "", f"status {result.status}: {result.message}; gap RMS {100 * result.rms_rel:.2f} % of "
+            "the height"]
+
+
+CASES = {"sphere": ("design_validation sphere-cap recovery (azimuthal disk)", case_sphere),
+         "cone": ("design_validation cone recovery (azimuthal disk)", case_cone),
+         "bump": ("design_validation monodomain bump", case_bump),
+         "dimples": ("design_validation monodomain 2x2 dimples", case_dimples),
+         "timing": ("design_validation time per design iteration", case_timing)}
+
+
+def main(argv: list[str]) -> None:
+    names = argv or list(CASES)
+    for name in names:
+        title, fn = CASES[name]
+        print(f"== {name}", flush=True)
+        rows = fn()
+        _append(title, f"python bench/design_validation.py {name}", rows)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -69,19 +69,22 @@ def check_layout(layout: Layout, **tolerances: float):
     from maskgen.check import check_geometry
 
     return check_geometry(layout.lit, layout.sheet, layout.material,
-                          director_rad=layout.director_rad, **tolerances)
+                          director_rad=layout.director_rad, director=layout.director, **tolerances)
 
 
 def check_file(path: PathLike, *, lambda_par: float | None = None, nu: float | None = None,
-               **tolerances: float):
+               director: Any = None, **tolerances: float):
     """``maskgen check FILE``: a mask file's interfaces against ``lambda_par``/``nu``
-    (default: the ones its metadata records; ``nu`` 0.5 without any)."""
+    (default: the ones its metadata records; ``nu`` 0.5 without any) and ``director``
+    (``--director`` text or a DirectorField; default: the file's, else uniform)."""
     from maskgen.check import check_geometry
+    from maskgen.director.field import field_from_metadata, parse_director
     from maskgen.mask_files import read_mask
 
     mask = read_mask(path, lambda_par=lambda_par, nu=nu)
+    field = parse_director(director) if director is not None else field_from_metadata(mask.metadata)
     return check_geometry(mask.lit, mask.sheet, mask.material, director_rad=mask.director_rad,
-                          source=str(mask.path), **tolerances)
+                          director=field, source=str(mask.path), **tolerances)
 
 
 def render_layout(layout: Layout, fmt: str = "svg", *, command: str = "python",

@@ -113,7 +113,7 @@ def _rings(geom: BaseGeometry) -> list[np.ndarray]:
 
 
 def check_geometry(lit: BaseGeometry, sheet: Polygon, material: Material, *,
-                   director_rad: float = 0.0, angle_tol_deg: float = ANGLE_TOL_DEG,
+                   director_rad: float = 0.0, director=None, angle_tol_deg: float = ANGLE_TOL_DEG,
                    mismatch_tol: float = MISMATCH_TOL,
                    min_length_mm: float = MIN_LENGTH_MM, source: str = "geometry") -> CheckResult:
     """Judge every interface of ``lit`` within ``sheet`` against ``material``.
@@ -123,6 +123,9 @@ def check_geometry(lit: BaseGeometry, sheet: Polygon, material: Material, *,
     is measured, or none is: geometry with a coordinate that is not finite or lies
     beyond the bound of :func:`maskgen.measurable.check_measurable`, or any measure
     that comes out non-finite, raises instead of being judged on what is left.
+    ``director`` (a :class:`maskgen.director.DirectorField`) replaces the uniform
+    ``director_rad`` by the local director at each segment's midpoint
+    (docs/director.md §4).
 
     Raises
     ------
@@ -141,13 +144,18 @@ def check_geometry(lit: BaseGeometry, sheet: Polygon, material: Material, *,
     try:
         with np.errstate(over="raise", invalid="raise", divide="ignore"):
             segs = interface_segments(lit, sheet, 1e-9 * size)
+            if director is not None:  # chords of curves that a file's fracturing split
+                from maskgen.director.chords import merge_split_chords
+
+                segs = merge_split_chords(segs, 1e-6 + 1e-9 * size)
             vec = segs[:, 1] - segs[:, 0]
             length = np.hypot(vec[:, 0], vec[:, 1])
     except (FloatingPointError, shapely.errors.GEOSException) as exc:
         raise unmeasurable(source, f"the interface geometry overflows ({exc})") from None
     short = length < min_length_mm
     segs, vec, length = segs[~short], vec[~short], length[~short]
-    c, s = math.cos(director_rad), math.sin(director_rad)
+    phi = director_rad if director is None else director.angle_rad(segs.mean(axis=1))
+    c, s = np.cos(phi), np.sin(phi)
     local = np.column_stack([c * vec[:, 0] + s * vec[:, 1], -s * vec[:, 0] + c * vec[:, 1]])
     angle = np.arctan2(local[:, 1], local[:, 0])
     # a line, not a ray: fold (-180, 180] deg into (-90, 90]
@@ -188,4 +196,5 @@ def check_geometry(lit: BaseGeometry, sheet: Polygon, material: Material, *,
 def check_layout(layout: Layout, **tolerances) -> CheckResult:
     """:func:`check_geometry` on a layout, with the material it was snapped for."""
     return check_geometry(layout.lit, layout.sheet, layout.material,
-                          director_rad=layout.director_rad, **tolerances)
+                          director_rad=layout.director_rad, director=layout.director,
+                          **tolerances)

@@ -91,6 +91,9 @@ class Layout:
     compatible : bool
         False for layouts deliberately built with incompatible interfaces (the
         straight bi-strip join), so reports can say so.
+    director : maskgen.director.DirectorField, optional
+        A patterned director (azimuthal, spiral, a printed grid; docs/director.md);
+        ``None``: the uniform ``director_rad``.
     """
 
     name: str
@@ -103,6 +106,7 @@ class Layout:
     tips: tuple[Tip, ...] = ()
     compatible: bool = True
     notes: tuple[str, ...] = ()
+    director: Any = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.sheet, Polygon) or self.sheet.is_empty:
@@ -148,6 +152,7 @@ class Layout:
             "director_deg": math.degrees(self.director_rad),
             "compatible_by_design": self.compatible,
             "notes": list(self.notes),
+            **({"director": self.director.describe()} if self.director is not None else {}),
         }
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from maskgen.check import ANGLE_TOL_DEG, MIN_LENGTH_MM, MISMATCH_TOL, check_geometry
-from maskgen.cli.options import speak_flags
+from maskgen.cli.options import director_from_options, director_options, speak_flags
 from maskgen.errors import FileFormatError
 from maskgen.fileio import atomic_write, plan_outputs
 from maskgen.mask_files import read_mask
@@ -36,8 +36,10 @@ Example:
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None,
               help="Write the full result (every offender) as JSON.")
 @click.option("--force", is_flag=True, help="Overwrite the --json file.")
+@director_options
 @click.pass_context
-def check(ctx, file, lam_par, nu, angle_tol, mismatch_tol, min_length, json_out, force):
+def check(ctx, file, lam_par, nu, angle_tol, mismatch_tol, min_length, json_out, force,
+          director, center, director_dpi):
     speak_flags(ctx, (), {"lambda_par": "--lambda", "nu": "--nu"})
     path = Path(file)
     if not path.exists():
@@ -46,10 +48,21 @@ def check(ctx, file, lam_par, nu, angle_tol, mismatch_tol, min_length, json_out,
         plan_outputs([("--json", json_out)], force=force, inputs=[path])
     mask = read_mask(path, lambda_par=lam_par, nu=nu)
     lam_par, nu = mask.material.lam_par, mask.material.nu
+    from maskgen.director.field import field_from_metadata
+
+    field = director_from_options(director, center, director_dpi) or field_from_metadata(mask.metadata)
+    if field is not None and not field.covers(mask.sheet.bounds):
+        raise FileFormatError(f"--director={field.source}: the grid does not cover the sheet "
+                              f"{tuple(round(b, 6) for b in mask.sheet.bounds)} mm")
     result = check_geometry(mask.lit, mask.sheet, mask.material, director_rad=mask.director_rad,
+                            director=field,
                             angle_tol_deg=angle_tol, mismatch_tol=mismatch_tol,
                             min_length_mm=min_length, source=str(path))
     click.echo(f"{path}: lambda_par={lam_par:g} nu={nu:g} theta={result.theta_deg:.4f} deg")
+    if field is not None:
+        defects = ", ".join(f"({d.x_mm:g}, {d.y_mm:g}) mm charge {d.charge:+g}" for d in field.defects)
+        click.echo(f"  director {field.spec()}: each segment against the local director at its "
+                   f"midpoint; defects: {defects or 'none'}")
     click.echo(f"  {result.message}")
     if result.ignored_short:
         click.echo(f"  {result.ignored_short} segments shorter than {min_length:g} mm ignored")
@@ -62,7 +75,8 @@ def check(ctx, file, lam_par, nu, angle_tol, mismatch_tol, min_length, json_out,
     if len(offenders) > 20:
         click.echo(f"  ... and {len(offenders) - 20} more (see --json)")
     if json_out:
-        blob = json.dumps({**result.summary(), "file": str(path), "lambda_par": lam_par,
+        extra = {"director": field.describe()} if field is not None else {}
+        blob = json.dumps({**result.summary(), **extra, "file": str(path), "lambda_par": lam_par,
                            "nu": nu, "offender_list": offenders}, indent=2).encode()
         atomic_write(json_out, blob, force=force)
         click.echo(f"wrote {json_out} (json)")

@@ -189,3 +189,28 @@ def speak_flags(ctx: click.Context, params: Iterable[Param], extra: Mapping[str,
         if p.kind is bool:
             flags[f"{p.name}=True"] = display_flag(p)
     flags.update(dict(extra))
+
+
+def director_options(f):
+    """``--director``, ``--center``, ``--director-dpi`` (docs/director.md §1); the command
+    gets ``director`` (text or None), ``center`` (text) and ``director_dpi``."""
+    return _stack(
+        click.option("--director", default=None, metavar="x|azimuthal|radial|spiral:ANGLE|FILE",
+                     help="Director field: x (monodomain), azimuthal, radial, spiral:ANGLE (deg "
+                          "from radial), a CSV grid x_mm,y_mm,angle_deg, or a 16-bit angle image "
+                          "(with --director-dpi). [default: the file's, else x]"),
+        click.option("--center", default="0,0", show_default=True, metavar="X,Y",
+                     help="Centre of an azimuthal, radial or spiral director (or of a director "
+                          "image), mm."),
+        click.option("--director-dpi", type=FiniteRange(1, 1e6), default=None,
+                     help="Resolution of a director image, dots per inch."),
+    )(f)
+
+
+def director_from_options(director, center, director_dpi):
+    """The :class:`~maskgen.director.DirectorField` the options name (None: not given)."""
+    if director is None:
+        return None
+    from maskgen.director.field import parse_center, parse_director
+
+    return parse_director(director, center_mm=parse_center(center), dpi=director_dpi)

@@ -8,5 +8,6 @@ pattern is built for (docs/physics.md §2-3); the director is along x.
 from maskgen.patterns.cone import anticone, array, cone  # noqa: I001
 from maskgen.patterns.bistrip import bistrip
 from maskgen.patterns.snap import snap, snap_polyline
+from maskgen.patterns.spiral import spiral
 
-__all__ = ["anticone", "array", "bistrip", "cone", "snap", "snap_polyline"]
+__all__ = ["anticone", "array", "bistrip", "cone", "snap", "snap_polyline", "spiral"]

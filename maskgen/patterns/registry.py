@@ -7,7 +7,7 @@ one module plus the import that registers it (``maskgen/patterns/__init__.py``).
 
 >>> from maskgen.patterns.registry import build_layout, get_pattern, pattern_names
 >>> pattern_names()
-('cone', 'anticone', 'array', 'bistrip', 'snap')
+('cone', 'anticone', 'array', 'bistrip', 'snap', 'spiral')
 >>> get_pattern("array").param("nx").allowed
 'an integer in [1, 200]'
 >>> build_layout("cone", {"lambda_par": 0.8, "size": 20}).name

@@ -379,3 +379,62 @@ def azimuthal_metric(mesh: Mesh, lam_par_of_R: Callable[[np.ndarray], np.ndarray
         ok = np.isfinite(edges[:, 0, 0])
         abar[ok] = edges[ok]
     return MetricField(abar=abar, thickness=t)
+
+
+def director_onoff_metric(mesh: Mesh, layout: Layout, thickness: float | np.ndarray,
+                          director=None) -> MetricField:
+    """Target metric of an on/off layout on a patterned director (docs/director.md §5).
+
+    Lit faces (centroid in ``layout.lit``) want ``Q(phi(x)) diag(lam_par^2,
+    lam_perp^2) Q(phi(x))^T`` with ``phi(x)`` the local director angle, given through
+    the target lengths of their three edges (:func:`edge_lengths_metric`: the metric
+    integrated along each edge, second-order accurate); dark faces keep ``I``.  An
+    interface edge is shared by a lit face, which sees its lit length, and a dark
+    one, which sees its reference length: they agree exactly where the interface is
+    compatible, so an incompatible join stores stretching and a compatible one does
+    not.  A face whose three lengths fail the triangle inequality (a director turning
+    by tens of degrees across one element, next to a defect) takes its centroid
+    sample instead.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    layout : Layout
+    thickness : float or (F,) array_like
+        mm.
+    director : maskgen.director.DirectorField, optional
+        Default ``layout.director``; without either, the layout's uniform director.
+
+    Returns
+    -------
+    MetricField
+    """
+    mesh = _check_mesh(mesh)
+    if not isinstance(layout, Layout):
+        raise GeometryError(f"layout must be a maskgen Layout; got {type(layout).__name__}")
+    field = layout.director if director is None else director
+    if field is None:
+        return onoff_metric(mesh, layout, thickness)
+    t = face_thickness(thickness, mesh.n_faces)
+    centroids = mesh.centroids()
+    lit = shapely.contains_xy(layout.lit, centroids[:, 0], centroids[:, 1])
+    if np.any(mesh.region != 0):
+        disagree = int(np.sum(lit != (mesh.region == 1)))
+        if disagree:
+            raise GeometryError(
+                f"mesh region labels disagree with the layout's lit region on {disagree} of "
+                f"{mesh.n_faces} faces: was the mesh made for another layout?")
+    material = layout.material
+
+    def metric_at(xy: np.ndarray) -> np.ndarray:
+        return director_metric(field.angle_rad(xy), np.float64(material.lam_par),
+                               np.float64(material.lam_perp))
+
+    abar = np.broadcast_to(np.eye(2), (mesh.n_faces, 2, 2)).copy()
+    if lit.any():
+        sampled = metric_at(centroids[lit])
+        edges = edge_lengths_metric(mesh.points, mesh.faces[lit], metric_at)
+        ok = np.isfinite(edges[:, 0, 0])
+        sampled[ok] = edges[ok]
+        abar[lit] = sampled
+    return MetricField(abar=abar, thickness=t)

@@ -65,6 +65,8 @@ def report_dict(layout: Layout, *, outputs: list[str], options: RenderOptions,
     }
     if relief is not None:
         report["relief"] = relief.as_dict()
+    if layout.director is not None:  # a patterned director (docs/director.md)
+        report["director"] = layout.director.describe()
     return jsonable(report)
 
 

@@ -18,6 +18,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from maskgen.errors import MaskgenError
+from maskgen.isometry import smooth_isometry
 from maskgen.layout import Layout
 from maskgen.registry import Registry
 from maskgen.patterns.registry import find_pattern
@@ -27,6 +28,7 @@ from maskgen.relax.measure import (angle_defects, boundary_vertices, cone_semi_a
                                    meridian_distance, revolution_axis, revolution_profile,
                                    total_curvature_near)
 from maskgen.relax.mesh import mesh_disk, mesh_layout
+from maskgen.relax.seeds_coarse import interpolate
 from maskgen.relax.metric import azimuthal_metric, chord_corrected_metric, onoff_metric
 from maskgen.relax.types import Mesh, MetricField
 
@@ -70,13 +72,16 @@ class Scene:
     design: Any = None
     predictions: dict = field(default_factory=dict)
     start: np.ndarray | None = None  # where the relaxation starts (default: the seed)
+    start_label: str | None = None    # what ``start`` is, in words (default: the seed, smoothed)
     # the target metric on mesh.coarse (the mesh the preview's subdivides), for the
     # Richardson estimate of the discretisation error (maskgen.relax.estimate)
     coarse_metric: MetricField | None = None
 
     @property
     def start_name(self) -> str:
-        return self.seed_name if self.start is None else f"{self.seed_name}, smoothed"
+        if self.start is None:
+            return self.seed_name
+        return self.start_label or f"{self.seed_name}, smoothed"
 
 
 def _check_thickness(t: float, length: float) -> float:
@@ -86,9 +91,21 @@ def _check_thickness(t: float, length: float) -> float:
     return float(t)
 
 
-def layout_scene(layout: Layout, *, thickness: float, element_size: float) -> Scene:
+#: A layout scene with no smooth isometry starts from its relaxation on a mesh this many
+#: times coarser (:mod:`maskgen.relax.seeds_coarse`), down to elements of ``COARSEST * L``;
+#: that relaxation stops at ``COARSE_TOL`` (it only has to find the global shape).
+COARSE_FACTOR, COARSEST, COARSE_TOL, COARSE_MAX_ITER = 2.0, 0.25, 1e-5, 300
+
+
+def layout_scene(layout: Layout, *, thickness: float, element_size: float,
+                 coarse_start: bool = True) -> Scene:
     """On/off layout: mesh conforming to every interface, refined at tips; seeded with
-    the exact isometry its pattern registers (pyramid, saddle), else the flat sheet."""
+    the exact isometry its pattern registers (pyramid, saddle), else the flat sheet.
+
+    The relaxation starts from the smooth isometry where one is known (cone, anti-cone:
+    :func:`maskgen.isometry.smooth_isometry`), else, with ``coarse_start``, from the
+    same scene relaxed on a mesh :data:`COARSE_FACTOR` times coarser (itself started the
+    same way) and interpolated, else from the seed."""
     pattern = find_pattern(layout.name)
     if pattern is not None:
         length = pattern.length(layout)
@@ -96,31 +113,28 @@ def layout_scene(layout: Layout, *, thickness: float, element_size: float) -> Sc
         x0, y0, x1, y1 = layout.sheet.bounds
         length = 0.5 * min(x1 - x0, y1 - y0)
     t = _check_thickness(thickness, length)
+    source = layout
     mesh = mesh_layout(layout, size=element_size)
     metric = onoff_metric(mesh, layout, t)
     start = None
+    start_label = None
     if pattern is not None and pattern.isometry is not None:
         seed, name = pattern.isometry(layout, mesh.points), pattern.seed_name
         if pattern.smooth_start:
-            start = _smoothed(seed, mesh.points)
+            start, start_label = smooth_isometry(layout, mesh.points, core=t)
     else:
         seed, name = np.column_stack([mesh.points, np.zeros(len(mesh.points))]), "flat"
+    if start is None and coarse_start and COARSE_FACTOR * element_size <= COARSEST * length:
+        # no smooth isometry: start from this layout relaxed on a mesh twice as coarse
+        coarse = layout_scene(source, thickness=t, element_size=COARSE_FACTOR * element_size)
+        relaxed = relax(ShellEnergy(coarse.mesh, coarse.metric),
+                        coarse.seed if coarse.start is None else coarse.start,
+                        tol=COARSE_TOL, max_iter=COARSE_MAX_ITER)
+        start = interpolate(coarse.mesh, relaxed.x, mesh.points)
+        start_label = (f"{name} relaxed on a {coarse.mesh.n_vertices}-vertex mesh "
+                       f"({relaxed.nit} iterations), interpolated")
     return Scene("onoff", mesh, metric, seed, name, length, t, layout=layout,
-                 predictions=dict(layout.predictions), start=start)
-
-
-def _smoothed(seed: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """The isometry's height refitted as ``r (a0 + a2 cos 2 phi)`` about the tip.
-
-    The folds of the pyramid/saddle are what Newton spends its iterations unfolding;
-    this smooth cone (or two-lobed saddle) of the same amplitude starts past them
-    (measured: anti-cone 234 -> 98 iterations, cone 44 -> 33, same final energy).
-    """
-    r = np.hypot(reference[:, 0], reference[:, 1])
-    phi = np.arctan2(reference[:, 1], reference[:, 0])
-    basis = np.column_stack([r, r * np.cos(2 * phi)])
-    coef, *_ = np.linalg.lstsq(basis, seed[:, 2], rcond=None)
-    return np.column_stack([seed[:, 0], seed[:, 1], basis @ coef])
+                 predictions=dict(layout.predictions), start=start, start_label=start_label)
 
 
 def disk_scene(design, *, thickness: float, element_size: float,

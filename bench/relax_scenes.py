@@ -1,0 +1,111 @@
+"""Every library scene relaxed at normal and fine quality (not collected by pytest).
+
+``python bench/relax_scenes.py [normal|fine|both] [SCENE...]``
+
+A library scene is a template of ``templates/`` (the straight bi-strip is
+``bistrip.toml`` with ``join = "straight"``), relaxed as ``maskgen relax TEMPLATE
+--quality Q`` does (:func:`maskgen.scenes.relax_scene`: meshing, the start, the
+relaxation, the measurements and, for disks, the Richardson estimate's coarse solve).
+Per scene and quality: vertices, the start, Newton iterations and factorisations of the
+final relaxation, wall and CPU seconds of the whole call, final energy, converged.
+Issue 11's targets: normal <= 3 s, fine <= 15 s.  A row is appended to
+bench/RESULTS.md as each run ends; a fine run is skipped when the scene's normal run
+took more than ``FINE_SKIP_S`` CPU seconds (it would take minutes).
+"""
+from __future__ import annotations
+
+import datetime
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+#: name -> (template, overrides)
+SCENES = {
+    "cone": ("cone.toml", {}),
+    "anticone": ("anticone.toml", {}),
+    "array 2x2": ("array.toml", {}),
+    "bistrip zigzag": ("bistrip.toml", {}),
+    "bistrip straight": ("bistrip.toml", {"join": "straight"}),
+    "snap": ("snap.toml", {}),
+    "disk cone": ("disk/fig5a-i-cone.toml", {}),
+    "disk sphere": ("disk/fig5a-ii-sphere.toml", {}),
+    "disk profile": ("disk/fig5a-iii-profile.toml", {}),
+    "disk truncated cone": ("disk/fig5b-i-truncated-cone.toml", {}),
+    "disk cylinder": ("disk/fig5b-ii-cylinder.toml", {}),
+    "disk negative-K": ("disk/fig5b-iii-negative-k.toml", {}),
+}
+TARGET_S = {"normal": 3.0, "fine": 15.0}
+FINE_SKIP_S = float(os.environ.get("FINE_SKIP_S", 40.0))
+
+
+def source(name: str):
+    from maskgen.disk.calibrated import design_disk
+    from maskgen.patterns.registry import build_layout
+    from maskgen.template_values import load_template
+
+    template, over = SCENES[name]
+    pattern, values, _ = load_template(ROOT / "templates" / template)
+    values = {**values, **over}
+    return design_disk(values) if pattern == "disk" else build_layout(pattern, values)
+
+
+def run(name: str, quality: str) -> dict:
+    from maskgen.scenes import relax_scene
+
+    src = source(name)
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    shape = relax_scene(src, quality=quality)
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+    res = shape.preview.result
+    return {"scene": name, "quality": quality, "vertices": shape.scene.mesh.n_vertices,
+            "start": shape.scene.start_name, "iterations": res.nit,
+            "factorisations": res.factorisations, "wall": wall, "cpu": cpu,
+            "energy": res.energy, "status": res.status.value}
+
+
+def _append(text: str) -> None:
+    print(text, end="", flush=True)
+    with open(Path(__file__).with_name("RESULTS.md"), "a") as fh:
+        fh.write(text)
+
+
+def main(argv: list[str]) -> None:
+    qualities = ["normal", "fine"]
+    if argv and argv[0] in ("normal", "fine", "both"):
+        qualities = qualities if argv[0] == "both" else [argv[0]]
+        argv = argv[1:]
+    names = argv or list(SCENES)
+    load = os.getloadavg()[0]
+    _append(f"\n## relax_scenes ({datetime.date.today()}, {platform.machine()}, 2 cores, python "
+            f"{platform.python_version()})\nCommand: `python bench/relax_scenes.py "
+            f"{' '.join(sys.argv[1:])}`. Each library scene (templates/) as `maskgen relax "
+            "TEMPLATE --quality Q` runs it: wall and CPU s of the whole call (mesh, start, "
+            "relaxation, measurements, a disk's Richardson coarse solve); iterations and "
+            "factorisations of the final relaxation (a coarse start's own iterations are in "
+            f"its name). Targets: normal <= 3 s, fine <= 15 s. Load average at the start: "
+            f"{load:.1f} (the machine is shared: CPU s is the steadier figure).\n\n"
+            "| scene | quality | vertices | start | iterations | factorisations | wall s | "
+            "CPU s | energy mu mm^3 | status | target |\n|---|---|---|---|---|---|---|---|---|---|---|\n")
+    for quality in qualities:
+        for name in names:
+            if quality == "fine" and "normal" in qualities and normal_cpu.get(name, 0) > FINE_SKIP_S:
+                _append(f"| {name} | fine | | skipped: normal took {normal_cpu[name]:.0f} CPU s | "
+                        "| | | | | | |\n")
+                continue
+            r = run(name, quality)
+            if quality == "normal":
+                normal_cpu[name] = r["cpu"]
+            ok = "met" if r["cpu"] <= TARGET_S[quality] and r["status"] == "converged" else "missed"
+            _append(f"| {name} | {quality} | {r['vertices']} | {r['start']} | {r['iterations']} | "
+                    f"{r['factorisations']} | {r['wall']:.2f} | {r['cpu']:.2f} | {r['energy']:.10g} | "
+                    f"{r['status']} | {ok} (CPU) |\n")
+    _append(f"\nLoad average at the end: {os.getloadavg()[0]:.1f}.\n")
+
+
+normal_cpu: dict[str, float] = {}
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

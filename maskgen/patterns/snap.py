@@ -240,7 +240,8 @@ def snap(points: Sequence[Sequence[float]], *, lam_par: float = 0.9, nu: float =
          tooth: float = 1.0, closed: bool | None = None,
          sheet_bounds: tuple[float, float, float, float] | None = None,
          lit_side: Literal["inside", "outside", "left", "right"] | None = None,
-         corner_deg: float = 30.0, min_leg: float = 0.05) -> Layout:
+         corner_deg: float = 30.0, min_leg: float = 0.05, director=None,
+         center: tuple[float, float] = (0.0, 0.0)) -> Layout:
     """A layout whose interface is the compatible zig-zag nearest to a user curve.
 
     A closed curve lights its inside (``lit_side="outside"`` the rest of the sheet);
@@ -252,9 +253,27 @@ def snap(points: Sequence[Sequence[float]], *, lam_par: float = 0.9, nu: float =
     sheet_bounds : (x0, y0, x1, y1), optional
         Sheet rectangle, mm.  Default: the curve's bounding box, grown by 10 % of its
         size (and one tooth) on each side for a closed curve.
+    director : str or DirectorField, optional
+        A patterned director (``azimuthal``, ``spiral:30``, a grid file; see
+        :func:`maskgen.director.parse_director`): the zig-zag's legs are then traced
+        compatible curves of the local director (:mod:`maskgen.patterns.snap_director`).
+        Default: along x.
+    center : (x, y)
+        Centre of a centred director, mm.
     """
-    result = snap_polyline(points, lam_par=lam_par, nu=nu, tooth=tooth, closed=closed,
-                           corner_deg=corner_deg, min_leg=min_leg)
+    field = None
+    if director is not None:
+        from maskgen.director.field import parse_center, parse_director
+
+        field = parse_director(director, center_mm=parse_center(center))
+        if field.kind == "uniform" and field.angle_deg == 0:
+            field = None
+    if field is None:
+        result = snap_polyline(points, lam_par=lam_par, nu=nu, tooth=tooth, closed=closed,
+                               corner_deg=corner_deg, min_leg=min_leg)
+    else:
+        result = _snap_on_field(points, field, lam_par=lam_par, nu=nu, tooth=tooth,
+                                closed=closed, corner_deg=corner_deg, min_leg=min_leg)
     material = Material(lam_par, nu)
     curve = np.asarray(points, dtype=float)
     if sheet_bounds is None:
@@ -322,8 +341,60 @@ def snap(points: Sequence[Sequence[float]], *, lam_par: float = 0.9, nu: float =
         "omega_rad": material.cone_deficit_rad,
         "omega_deg": math.degrees(material.cone_deficit_rad),
     }
+    if field is None:
+        return Layout(name="snap", sheet=sheet, lit=lit, material=material, params=params,
+                      predictions=predictions, tips=find_tips(lit, sheet, material))
+    from maskgen.layout import Tip
+    from maskgen.patterns.snap_director import joint_tips
+
+    ring_ccw = bool(result.closed and Polygon(zz).exterior.is_ccw)
+    lit_left = (ring_ccw == (side == "inside")) if result.closed else side == "left"
+    tol = 1e-9 * max(x1 - x0, y1 - y0)
+    inner = sheet.buffer(-tol)
+    tips = tuple(Tip(x, y, d) for x, y, d in joint_tips(
+        result.field_snap, field, material, lit_left, lambda v: inner.contains(shapely.Point(v))))
+    params.update({"director": field.spec(), "center_mm": list(field.center_mm), "chord": result.chord})
+    del predictions["omega_rad"], predictions["omega_deg"]  # the monodomain's tip: not here
     return Layout(name="snap", sheet=sheet, lit=lit, material=material, params=params,
-                  predictions=predictions, tips=find_tips(lit, sheet, material))
+                  predictions=predictions, tips=tips, director=field)
+
+
+@dataclass(frozen=True)
+class _FieldResult:
+    points: np.ndarray
+    max_deviation_mm: float
+    closed: bool
+    stations: int
+    field_snap: object
+    chord: float
+
+
+def _snap_on_field(points, field, *, lam_par, nu, tooth, closed, corner_deg, min_leg) -> _FieldResult:
+    """:func:`snap_polyline`'s job on a patterned director (one pass, no straddle shift)."""
+    from maskgen.patterns.snap_director import LEG_CHORD, snap_on_field
+
+    material = Material(lam_par, nu)
+    tooth = positive_length("tooth", tooth)
+    curve = np.asarray(points, dtype=float)
+    if curve.ndim != 2 or curve.shape[1] != 2 or len(curve) < 2 or not np.all(np.isfinite(curve)):
+        raise GeometryError("interface must be at least 2 finite points (x, y) in mm")
+    if closed is None:
+        closed = bool(np.allclose(curve[0], curve[-1], rtol=0, atol=1e-12 * max(1, np.abs(curve).max())))
+    if closed and not np.array_equal(curve[0], curve[-1]):
+        curve = np.vstack([curve, curve[:1]])
+    length = float(np.sum(np.hypot(*np.diff(curve, axis=0).T)))
+    if length / tooth > MAX_TEETH:
+        raise PatternError(f"tooth={tooth:g} mm gives about {length / tooth:.3g} teeth along the "
+                           f"{length:g} mm curve; at most {MAX_TEETH} (tooth >= "
+                           f"{length / MAX_TEETH:.3g} mm)")
+    if not field.covers(tuple(curve.min(axis=0)) + tuple(curve.max(axis=0))):
+        raise PatternError(f"director={field.source!r}: the grid does not cover the curve")
+    stations = _stations(curve, tooth, corner_deg, closed)
+    snapped = snap_on_field(curve, stations, field=field, material=material, min_leg=min_leg,
+                            closed=closed, chord=LEG_CHORD)
+    zz = snapped.points
+    dev = float(shapely.hausdorff_distance(LineString(zz), LineString(curve)))
+    return _FieldResult(zz, dev, closed, len(stations), snapped, LEG_CHORD)
 
 
 def _prepare(v: dict, given: frozenset) -> dict:
@@ -349,7 +420,8 @@ def _prepare(v: dict, given: frozenset) -> dict:
         bounds = (cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2)
     return {"points": curve, "lam_par": v["lambda_par"], "nu": v["nu"], "tooth": v["tooth"],
             "closed": v["closed"], "sheet_bounds": bounds, "lit_side": v["lit_side"],
-            "corner_deg": v["corner_deg"]}
+            "corner_deg": v["corner_deg"], "director": v["director"],
+            "center": (0.0, 0.0) if v["center"] is None else v["center"]}
 
 
 register(Pattern(
@@ -371,7 +443,12 @@ register(Pattern(
            help="Sheet rectangle 'x0,y0,x1,y1', mm."),
      *sheet_params(None),
      Param("corner_deg", float, 30.0, unit="deg", low=0, high=180,
-           help="Curve vertices turning more than this (deg) are kept as zig-zag stations.")),
+           help="Curve vertices turning more than this (deg) are kept as zig-zag stations."),
+     Param("director", str, None, metavar="x|azimuthal|radial|spiral:ANGLE|FILE.csv",
+           help="Director field the zig-zag is compatible with: its legs follow the local "
+                "compatible curves (docs/director.md). [default: x]"),
+     Param("center", object, None, metavar="X,Y",
+           help="Centre of an azimuthal, radial or spiral director, mm. [default: 0,0]")),
     summary="Snap a user interface curve to the nearest compatible zig-zag. A closed curve "
             "lights its inside; an open one must cross the sheet and lights its left side. "
             "The maximum deviation from the curve (mm) is reported.",

@@ -1,0 +1,69 @@
+"""snap --director: zig-zags of traced compatible curves on a patterned director."""
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from maskgen.check import check_layout
+from maskgen.cli.main import cli
+from maskgen.errors import PatternError
+from maskgen.patterns.snap import snap
+
+RING = np.column_stack([5 + 1.5 * np.cos(np.linspace(0, 2 * np.pi, 13)),
+                        1.5 * np.sin(np.linspace(0, 2 * np.pi, 13))])
+
+
+@pytest.fixture(scope="module")
+def ring_layout():
+    return snap(RING, lam_par=0.8, tooth=0.5, director="azimuthal", sheet_bounds=(-8, -8, 8, 8))
+
+
+def test_snapped_ring_is_compatible_with_the_local_director(ring_layout):
+    result = check_layout(ring_layout)
+    assert result.success and result.max_mismatch < 1e-4
+    assert ring_layout.director.kind == "azimuthal"
+    assert 0 < ring_layout.predictions["max_deviation_mm"] < 0.5
+    # the same ring judged against the monodomain is not compatible
+    from maskgen.check import check_geometry
+
+    assert not check_geometry(ring_layout.lit, ring_layout.sheet, ring_layout.material).success
+
+
+def test_joints_carry_half_the_local_cone_deficit(ring_layout):
+    # each joint turns between the two families at +-theta to the local director: in
+    # its own frame it is a monodomain zig-zag tip, +-Omega/2 (docs/physics.md §3.5)
+    half = ring_layout.material.cone_deficit_rad / 2
+    angles = np.array([t.angle_rad for t in ring_layout.tips])
+    assert len(angles) >= 20
+    np.testing.assert_allclose(np.abs(angles), half, rtol=1e-9)
+    assert abs(angles.sum()) < 1e-9 * len(angles)
+
+
+def test_uniform_director_path_matches_the_monodomain_angle():
+    line = np.array([[-6.0, -3.0], [6.0, 3.0]])
+    lay = snap(line, lam_par=0.8, tooth=1.0, director="uniform:30", sheet_bounds=(-5, -5, 5, 5))
+    result = check_layout(lay)
+    assert result.success and result.max_angle_error_deg < 1e-9
+
+
+def test_a_curve_through_the_defect_is_refused():
+    with pytest.raises(PatternError, match="defect"):
+        snap(np.array([[-2.0, 0.1], [2.0, 0.1]]), lam_par=0.8, tooth=0.5, director="azimuthal",
+             sheet_bounds=(-3, -3, 3, 3))
+
+
+def test_cli_snap_director_to_files_that_pass_check(tmp_path):
+    points = " ".join(f"{x:.5f},{y:.5f}" for x, y in RING[:-1])
+    runner = CliRunner()
+    outs = [tmp_path / f"a.{e}" for e in ("svg", "gds", "dxf")]
+    r = runner.invoke(cli, ["snap", "--director", "azimuthal", "--points", points, "--closed",
+                            "--sheet=-8,-8,8,8", "--tooth", "0.5", "--lambda", "0.8",
+                            *sum((["--out", str(p)] for p in outs), [])])
+    assert r.exit_code == 0, r.output
+    assert "max_deviation_mm" in r.output
+    for p in outs:
+        r = runner.invoke(cli, ["check", str(p)])
+        assert r.exit_code == 0 and "director azimuthal" in r.output, r.output
+    r = runner.invoke(cli, ["snap", "--director", "spiral:x", "--points", points])
+    assert r.exit_code == 2 and "spiral:x" in r.output

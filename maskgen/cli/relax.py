@@ -13,8 +13,8 @@ from pathlib import Path
 
 import click
 
-from maskgen.cli.options import (disk_arguments, disk_options, disk_params, parser, pattern_options,
-                                 speak_flags)
+from maskgen.cli.options import (director_from_options, director_options, disk_arguments,
+                                 disk_options, disk_params, parser, pattern_options, speak_flags)
 from maskgen.errors import MaskgenError
 from maskgen.fileio import atomic_write, plan_outputs, require_output_space
 from maskgen.sweep import SweepCommand, run_sweep, sweep_options
@@ -114,17 +114,23 @@ Examples:
               help="JSON report (convergence, energies, measured shape vs theory) beside the first output, "
                    "as <name>.json (a flag: the scene follows it).")
 @click.option("--force", is_flag=True, help="Overwrite existing files.")
+@director_options
 @sweep_options
 @click.argument("scene", nargs=-1, type=click.UNPROCESSED)
 @click.pass_context
 def relax(ctx, thickness, quality, accuracy, mesh_size, tol, max_iter, model, seed, outs, report, force,
-          scene, sweep=(), scheduler=None):
+          scene, director=None, center="0,0", director_dpi=None, sweep=(), scheduler=None):
     if sweep:
         sys.exit(run_sweep(ctx, sweep, scheduler, "output/relax-sweep"))
     from maskgen.scenes import build_scene, relax_settings, run_scene, shape_format_for
 
     speak_flags(ctx, (), RELAX_FLAGS)
     source = _scene(ctx, tuple(scene))
+    field = director_from_options(director, center, director_dpi)
+    if field is not None:  # lit faces take the local director (docs/director.md §5)
+        from maskgen.patterns.director_scene import with_director
+
+        source = with_director(source, field)
     settings = relax_settings(source, quality=quality, mesh_size=mesh_size, tol=tol,
                               max_iter=max_iter, thickness=thickness, model=model, seed=seed,
                               accuracy=accuracy)
@@ -155,7 +161,8 @@ def relax(ctx, thickness, quality, accuracy, mesh_size, tol, max_iter, model, se
     est = shape.preview.estimate
     if est is not None:
         click.echo(f"  estimated discretisation error {est.max_mm:.3g} mm "
-                   f"({100 * est.max_relative:.3g}% of L = {shape.scene.length_mm:g} mm)", err=True)
+                   f"({100 * est.max_relative:.3g}% of L = {shape.scene.length_mm:g} mm; an upper "
+                   "estimate)", err=True)
     if res is not None:
         click.echo(f"  {res.status.value}: {res.message}", err=True)
     blobs = [fmt.write(shape, tuple(scene)) for fmt in fmts]

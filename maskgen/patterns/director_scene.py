@@ -38,3 +38,31 @@ def scene_layout(layout: Layout, element_size: float) -> Layout:
                         edges=p["edges"], chord=chord, rim_vertices=rim)
         return dataclasses.replace(coarse, params=layout.params, predictions=layout.predictions)
     return layout
+
+
+def with_director(source, field) -> Layout:
+    """``source`` (a Layout) lit on the director ``field`` instead of its own.
+
+    The layout's tips were found for the director it was designed on; on another
+    field its interfaces are in general not compatible and those predictions do not
+    hold, so they are dropped, a note says so, and the layout is renamed
+    ``<pattern>-<kind>`` (the relaxer then starts from the flat sheet, not from the
+    pattern's registered isometry).  (A grey-scale disk design has its
+    azimuthal director built in: refused.)
+    """
+    from maskgen.errors import MaskgenError
+
+    if not isinstance(source, Layout):
+        raise MaskgenError("director= applies to on/off patterns; a grey-scale disk design's "
+                           "director is azimuthal by construction")
+    if field.kind == "uniform" and field.angle_deg == 0 and source.director is None:
+        return source
+    same = source.director is not None and source.director.describe() == field.describe()
+    if same:
+        return source
+    note = (f"lit on the director {field.spec()} (not the one it was designed on): its tips' "
+            "predictions are dropped",)
+    # a new name: the pattern's registered isometry (a pyramid for a monodomain cone)
+    # is no isometry of this metric, so the scene must not seed or measure with it
+    return dataclasses.replace(source, name=f"{source.name}-{field.kind}", director=field, tips=(),
+                               notes=tuple(source.notes) + note, compatible=False)

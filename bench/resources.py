@@ -3,7 +3,7 @@
 Every case runs ``python -m maskgen ...`` in a fresh subprocess with
 ``MASKGEN_RESOURCE_LOG`` pointing at a file, so each ``resources.require`` the command
 makes records its estimate (resident memory then + what the step adds); the child's
-peak resident memory comes from ``os.wait4`` (``ru_maxrss``).  The table shows the
+peak resident memory is its ``VmHWM`` at exit (see :data:`CHILD`).  The table shows the
 largest estimate the command made, the measured peak, their ratio (> 1: the estimate
 is on the safe side), the wall time, and the step whose estimate was the largest.
 Cases are chosen so each estimated step dominates its command's memory.
@@ -168,6 +168,22 @@ def _prepare(folder: Path) -> None:
         np.savetxt(fh, np.column_stack([intensity, lam]), delimiter=",", fmt="%.6f")
 
 
+#: The child: ``python -m maskgen ARGS`` that writes its peak resident memory (``VmHWM``,
+#: kB) at exit.  ``ru_maxrss`` from ``wait4`` is not used: Linux carries the high-water
+#: mark of the forked copy of this (larger) process across ``exec``, so every command
+#: seemed to peak at least at this process's size.
+CHILD = """import atexit, runpy, sys
+out = sys.argv[1]
+def hwm():
+    for line in open('/proc/self/status'):
+        if line.startswith('VmHWM:'):
+            open(out, 'w').write(line.split()[1])
+atexit.register(hwm)
+sys.argv = ['maskgen', *sys.argv[2:]]
+runpy.run_module('maskgen', run_name='__main__', alter_sys=True)
+"""
+
+
 def run_case(args: str, folder: Path) -> dict:
     log = folder / "estimates.jsonl"
     log.unlink(missing_ok=True)
@@ -178,22 +194,35 @@ def run_case(args: str, folder: Path) -> dict:
     env = {**os.environ, "MASKGEN_RESOURCE_LOG": str(log)}
     start = time.perf_counter()
     argv = args.replace("{T}", str(ROOT / "templates")).split()
-    proc = subprocess.Popen([sys.executable, "-m", "maskgen", *argv], cwd=folder, env=env,
+    hwm = folder / "hwm.txt"
+    hwm.unlink(missing_ok=True)
+    proc = subprocess.Popen([sys.executable, "-c", CHILD, str(hwm), *argv], cwd=folder, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - start
     err = proc.stderr.read().decode().strip().splitlines()
+    peak = int(hwm.read_text()) * 1024 if hwm.exists() else usage.ru_maxrss * 1024
     records = [json.loads(line) for line in log.read_text().splitlines()] if log.exists() else []
     top = max(records, key=lambda r: r["estimate_bytes"]) if records else None
-    return {"peak": usage.ru_maxrss * 1024, "wall": wall, "code": os.waitstatus_to_exitcode(status),
+    return {"peak": peak, "wall": wall, "code": os.waitstatus_to_exitcode(status),
             "estimate": top["estimate_bytes"] if top else None, "step": top["step"] if top else "-",
             "last": err[-1] if err else ""}
+
+
+#: Commands whose memory is bounded by their ranges (caps on teeth, cells, pixels) rather
+#: than estimated: the table shows their peak at the cap, not an estimate/peak ratio.
+BOUNDED = {"cone", "anticone", "bistrip 10,000 teeth (the cap)", "build array template",
+           "snap 10,000 teeth (the cap)", "templates"}
 
 
 def table(rows) -> str:
     lines = ["| command | largest estimated step | estimate MiB | measured peak MiB | "
              "estimate / peak | s | exit |", "|---|---|---|---|---|---|---|"]
     for label, args, r in rows:
+        if label in BOUNDED:
+            lines.append(f"| {label} | (bounded by its ranges: no step to estimate) | - | "
+                         f"{r['peak'] / 2**20:.0f} | - | {r['wall']:.1f} | {r['code']} |")
+            continue
         est = r["estimate"]
         ratio = f"{est / r['peak']:.2f}" if est else "-"
         lines.append(f"| {label} | {r['step']} | {est / 2**20:.0f} | {r['peak'] / 2**20:.0f} | "
@@ -223,7 +252,8 @@ def main() -> None:
           "Command: `python bench/resources.py >> bench/RESULTS.md`\n\n"
           "Each command in a fresh process; estimate = the largest `maskgen.resources.require` "
           "estimate the command made (resident memory then + what the step adds), peak = the "
-          "child's ru_maxrss. Commands (prefixed `maskgen`): "
+          "child's VmHWM at exit (its own peak resident memory; the ru_maxrss of earlier runs "
+          "included the forked copy of the bench process). Commands (prefixed `maskgen`): "
           + "; ".join(f"{label}: `{args}`" for label, args, _ in rows)
           + f". Load average at the end {load:.1f} (a shared machine: times are not comparable "
           "across runs, memory is).\n")

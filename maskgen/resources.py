@@ -65,10 +65,10 @@ LAYOUT_BYTES_PER_CELL = 10_000.0
 RELAX_BYTES_PER_VERTEX = 85_000.0
 RELAX_FILL_EXPONENT = 0.05
 #: Reading a mask file to check it, per byte of file: parse, rings, union, interface
-#: segments (measured 56x for SVG, 60x GDSII, 17x DXF).
-READ_BYTES_PER_FILE_BYTE = {".svg": 70.0, ".gds": 75.0, ".dxf": 25.0}
-#: Reading and fitting a calibration CSV, per byte of file (29x at 1e5 rows, 29x at 1e6).
-CSV_BYTES_PER_FILE_BYTE = 35.0
+#: segments (measured 82x for SVG, 24x DXF with the child's own peak, 60x GDSII).
+READ_BYTES_PER_FILE_BYTE = {".svg": 100.0, ".gds": 75.0, ".dxf": 30.0}
+#: Reading and fitting a calibration CSV, per byte of file (36x at 1e5 rows).
+CSV_BYTES_PER_FILE_BYTE = 42.0
 #: Reading a snap curve CSV, per byte of file (14x at 1e6 rows).
 CURVE_CSV_BYTES_PER_FILE_BYTE = 18.0
 #: Projector frames (``maskgen frames``), per native mirror of the device (measured with

@@ -123,7 +123,13 @@ def _library(source: str | os.PathLike | bytes) -> tuple[gdstk.Library, str]:
             return gdstk.read_gds(name), name
         except (RuntimeError, OSError, ValueError) as exc:
             error = exc
-    detail = " ".join(said()).replace("[GDSTK] ", "").strip() or str(error)
+        except MemoryError:
+            # the file's memory was estimated above: gdstk says "Insufficient memory" when a
+            # corrupt record asks for a buffer no real file of this size needs
+            error = None
+    detail = ("a corrupt record: gdstk ran out of buffer on a file of "
+              f"{resources.format_bytes(os.path.getsize(name))}" if error is None else
+              " ".join(said()).replace("[GDSTK] ", "").strip() or str(error))
     raise FileFormatError(f"{name}: not a readable GDSII file ({detail})") from None
 
 

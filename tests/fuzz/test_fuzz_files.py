@@ -115,10 +115,13 @@ def _valid_gds() -> bytes:
 def test_gds_corpus():
     good = _valid_gds()
     corpus = {"garbage": b"garbage", "empty": b"", "half": good[: len(good) // 2],
-              "no_end": good[:-4], "header_only": good[:6], "good": good}
+              "no_end": good[:-4], "header_only": good[:6], "good": good,
+              "corrupt_record_length": b"\x00\x06\x00\x02\x00\x07" + b"\xff" * 50}
     for name, data in corpus.items():
         with sandbox({"m.gds": data}) as folder:
-            check_invocation(["check", "m.gds", "--lambda", "0.8"], folder)
+            result = check_invocation(["check", "m.gds", "--lambda", "0.8"], folder)
+            if name == "corrupt_record_length":  # gdstk's MemoryError: not "out of memory"
+                assert "corrupt record" in result.stderr and "out of memory" not in result.stderr
 
 
 MATERIAL_CSV = {

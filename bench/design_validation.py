@@ -70,8 +70,8 @@ def case_sphere() -> list[str]:
     rows = ["| R mm | A mm | mesh mm | t mm | nodes | lam RMS error vs eqs 9-10 | max | gap RMS / height "
             "| iterations / relaxations | wall s | CPU s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     R0 = 10.0
-    rho = np.linspace(1e-9, 40, 40001)
     for A, size, t, res_mm in ((16.0, 1.5, 0.1, 1.25), (12.0, 1.0, 0.05, 1.0)):
+        rho = np.linspace(1e-9, 0.999 * np.pi * A, 40001)
         mesh = make_mesh("disk", 2 * R0, size)
         space = design_space(mesh, phi=director_angle("azimuthal"), nu=NU, nodes="radial",
                              resolution=res_mm)
@@ -90,9 +90,9 @@ def case_sphere() -> list[str]:
 
 
 def case_cone() -> list[str]:
-    rows = ["| alpha deg | lam exact | lam recovered mean | RMS deviation from uniform exact | max "
-            "| gap RMS / height | iterations / relaxations | wall s | CPU s |",
-            "|---|---|---|---|---|---|---|---|---|"]
+    rows = ["| alpha deg | lam exact | recovered at R = 0 | RMS deviation, nodes R >= 2.5 mm | max there "
+            "| gap RMS / height | gap of the exact uniform lam | iterations / relaxations | wall s | CPU s |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
     R0 = 10.0
     for lam in (0.85, 0.7):
         alpha = np.degrees(np.arcsin(lam ** (1 + NU)))
@@ -102,11 +102,13 @@ def case_cone() -> list[str]:
         problem = DesignProblem(space, cone(half_angle_deg=alpha, extent=R0), thickness=0.1)
         result, cpu = _run(problem, np.full(space.n_params, 0.95), (0.4786, 1.0), 80)
         exact = np.sin(np.radians(alpha)) ** (1 / (1 + NU))
-        err = result.p / exact - 1
-        rows.append(f"| {alpha:.3f} | {exact:.4f} | {result.p.mean():.4f} | "
+        away = space.node_xy[:, 0] >= 2.5
+        err = result.p[away] / exact - 1
+        uniform = problem.evaluate(np.full(space.n_params, exact), gradient=False)
+        rows.append(f"| {alpha:.3f} | {exact:.4f} | {result.p[0]:.4f} | "
                     f"{100 * np.sqrt(np.mean(err ** 2)):.3f} % | {100 * np.abs(err).max():.3f} % | "
-                    f"{100 * result.rms_rel:.3f} % | {result.nit} / {result.nfev} | "
-                    f"{result.wall_time_s:.1f} | {cpu:.1f} |")
+                    f"{100 * result.rms_rel:.3f} % | {100 * uniform.distance.rms / problem.target.height:.3f} % | "
+                    f"{result.nit} / {result.nfev} | {result.wall_time_s:.1f} | {cpu:.1f} |")
     return rows
 
 
@@ -119,7 +121,7 @@ def _monodomain(target, settings) -> list[str]:
         lo, hi = bounds
         h = np.abs(target(space.node_xy)[0]) / target.height
         p0 = lo + (hi - lo) * (0.5 + 0.33 * np.clip(h, 0, 1))
-        result, cpu = _run(problem, p0, bounds, 60)
+        result, cpu = _run(problem, p0, bounds, 40)
         rows.append(f"| {size:g} ({mesh.n_vertices}) | {t:g} | {res_mm:g} ({space.n_params}) | "
                     f"{smooth:g} | [{lo:g}, {hi:g}] | {100 * result.rms_rel:.2f} % | "
                     f"{100 * result.max_rel:.2f} % | [{result.lam_face.min():.3f}, "

@@ -5,11 +5,14 @@ A target is a surface ``z = h(x, y)`` in the frame of the activated sheet, mm
 area-weighted mean square of the vertical gaps after the best rigid motion::
 
     J(x) = min over R, c of  1/2 sum_v w_v r_v^2,    r_v = z'_v - h(x'_v, y'_v),
-    x'_v = R x_v + c,         w_v = lumped reference area / total  (sum w = 1)
+    x'_v = R (x_v - xbar) + c e_z,   xbar = sum_u w_u x_u,
+    w_v = lumped reference area / total  (sum w = 1)
 
-so ``sqrt(2 J)`` is the RMS gap, mm.  The alignment is solved by Gauss-Newton over a
-rotation vector and a translation to stationarity; by the envelope theorem
-``dJ/dx_v = w_v r_v R^T n_v``, ``n_v = (-h_x, -h_y, 1)`` (docs/design.md §3).  The
+so ``sqrt(2 J)`` is the RMS gap, mm: the sheet's centroid stays over the target's origin
+and the alignment is a rotation and a vertical shift, solved by Gauss-Newton to
+stationarity; by the envelope theorem
+``dJ/dx_v = R^T (w_v r_v n_v - w_v sum_u w_u r_u n_u)``, ``n_v = (-h_x, -h_y, 1)``
+(docs/design.md §1).  The
 vertical gap is the distance along z, not to the nearest point: for the gentle
 slopes of a texture (|grad h| <= 0.5) they differ by at most 1 - cos(atan 0.5) = 11 %.
 """
@@ -173,7 +176,8 @@ def _rotation(w: np.ndarray) -> np.ndarray:
 class Distance:
     """The aligned distance of one shape: ``value`` (J, mm^2), ``grad (N, 3)`` mm,
     ``residual (N,)`` vertical gaps mm, ``rotation (3, 3)``, ``translation (3,)`` mm,
-    ``aligned (N, 3)`` mm and the alignment's stationarity ``stationarity`` (mm^2)."""
+    ``aligned (N, 3)`` mm, the alignment's stationarity ``stationarity`` (mm^2) and its
+    vertical shift ``shift`` mm (the warm start of the next alignment: ``(rotation, shift)``)."""
 
     value: float
     grad: np.ndarray
@@ -182,6 +186,7 @@ class Distance:
     translation: np.ndarray
     aligned: np.ndarray
     stationarity: float
+    shift: float = 0.0
 
     @property
     def rms(self) -> float:
@@ -201,81 +206,74 @@ def vertex_weights(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return w / w.sum()
 
 
-def _initial_alignment(x: np.ndarray, target: HeightTarget, weights: np.ndarray):
-    """The sheet's mean plane made horizontal (weighted PCA), facing up and facing down,
-    its centroid over the target's origin at zero mean gap: two starts."""
-    centre = weights @ x
-    d = x - centre
+def _initial_alignment(d: np.ndarray, weights: np.ndarray) -> list[np.ndarray]:
+    """Rotations that make the sheet's mean plane horizontal (weighted PCA of the
+    centred positions ``d``), facing up and facing down: two starts."""
     _, _, vt = np.linalg.svd(d * np.sqrt(weights)[:, None], full_matrices=False)
     if np.linalg.det(vt) < 0:
         vt[2] *= -1
-    out = []
-    for flip in (np.eye(3), np.diag([1.0, -1.0, -1.0])):
-        rot = flip @ vt
-        y = d @ rot.T
-        trans = -rot @ centre
-        trans[2] += weights @ (target(y[:, :2])[0] - y[:, 2])
-        out.append((rot, trans))
-    return out
+    return [vt, np.diag([1.0, -1.0, -1.0]) @ vt]
 
 
-def _centred(x: np.ndarray, target: HeightTarget, weights: np.ndarray) -> np.ndarray:
-    centre = weights @ x
-    trans = np.array([-centre[0], -centre[1], 0.0])
-    trans[2] = weights @ (target(x[:, :2] + trans[:2])[0] - x[:, 2])
-    return trans
+def _mean_gap(y: np.ndarray, target: HeightTarget, weights: np.ndarray) -> float:
+    return float(weights @ (target(y[:, :2])[0] - y[:, 2]))
 
 
 def aligned_distance(x: np.ndarray, target: HeightTarget, weights: np.ndarray, *,
-                     start: tuple[np.ndarray, np.ndarray] | None = None,
+                     start: tuple[np.ndarray, float] | None = None,
                      max_steps: int = 500) -> Distance:
     """``J`` and ``dJ/dx`` of positions ``x (N, 3)`` mm (module docstring).
 
-    ``start = (rotation, translation)`` warm-starts the alignment (default: identity
-    and the translation that puts the weighted centroid at the target's origin with
-    zero mean gap).
+    The sheet's weighted centroid is held over the target's origin (in plane): the
+    alignment is a rotation and a vertical shift ``c_z``.  Without that a developable
+    target (a cone) could be matched by a flat sheet slid far down its side.
+    ``start = (rotation, c_z)`` warm-starts it; by default it starts from the sheet as
+    it lies and from its mean plane made horizontal both ways up, keeping the closest
+    (the alignment has local minima).
     """
     x = np.asarray(x, dtype=np.float64)
+    d = x - weights @ x
     if start is None:
-        # Alignment has local minima: start from the sheet as it lies and from its
-        # mean plane made horizontal (both ways up); keep the closest.
-        starts = [(np.eye(3), _centred(x, target, weights)), *_initial_alignment(x, target, weights)]
-        found = [aligned_distance(x, target, weights, start=s, max_steps=max_steps) for s in starts]
-        return min(found, key=lambda d: d.value)
-    rot, trans = np.array(start[0], float), np.array(start[1], float)
+        found = []
+        for rot in (np.eye(3), *_initial_alignment(d, weights)):
+            cz = _mean_gap(d @ rot.T, target, weights)
+            found.append(aligned_distance(x, target, weights, start=(rot, cz), max_steps=max_steps))
+        return min(found, key=lambda dist: dist.value)
+    rot, cz = np.array(start[0], float), float(start[1])
+    ez = np.array([0.0, 0.0, 1.0])
     mu = 1e-8
-    for _ in range(max_steps):
-        y = x @ rot.T + trans
+
+    def state(rot, cz):
+        y = d @ rot.T + cz * ez
         h, hx, hy = target(y[:, :2])
         r = y[:, 2] - h
         n = np.column_stack([-hx, -hy, np.ones(len(y))])
-        jac = np.hstack([np.cross(y, n), n])                                  # (N, 6)
-        grad6 = jac.T @ (weights * r)
+        jac = np.column_stack([np.cross(y - cz * ez, n), np.ones(len(y))])       # (N, 4)
+        return y, r, n, jac
+
+    for _ in range(max_steps):
+        y, r, n, jac = state(rot, cz)
+        grad4 = jac.T @ (weights * r)
         value = 0.5 * float(weights @ (r * r))
-        scale = max(value, 1e-300)
-        if np.linalg.norm(grad6) <= 1e-13 * math.sqrt(scale) * (1 + np.abs(y).max()):
+        if np.linalg.norm(grad4) <= 1e-13 * math.sqrt(max(value, 1e-300)) * (1 + np.abs(y).max()):
             break
         normal = jac.T @ (weights[:, None] * jac)
-        damp = mu * (np.trace(normal) / 6 + 1e-300)
-        delta = -np.linalg.solve(normal + damp * np.eye(6), grad6)
-        new_rot = _rotation(delta[:3])
-        trial_rot, trial_trans = new_rot @ rot, new_rot @ trans + delta[3:]
-        yt = x @ trial_rot.T + trial_trans
-        ht = target(yt[:, :2])[0]
-        trial = 0.5 * float(weights @ ((yt[:, 2] - ht) ** 2))
-        if trial <= value:
+        damp = mu * (np.trace(normal) / 4 + 1e-300)
+        delta = -np.linalg.solve(normal + damp * np.eye(4), grad4)
+        trial_rot, trial_cz = _rotation(delta[:3]) @ rot, cz + delta[3]
+        _, rt, _, _ = state(trial_rot, trial_cz)
+        if 0.5 * float(weights @ (rt * rt)) <= value:
             u, _, vt = np.linalg.svd(trial_rot)
-            rot, trans, mu = u @ vt, trial_trans, max(mu / 10, 1e-12)
+            rot, cz, mu = u @ vt, trial_cz, max(mu / 10, 1e-12)
         else:
             mu *= 10
             if mu > 1e8:
                 break
-    y = x @ rot.T + trans
-    h, hx, hy = target(y[:, :2])
-    r = y[:, 2] - h
-    n = np.column_stack([-hx, -hy, np.ones(len(y))])
-    jac = np.hstack([np.cross(y, n), n])
-    grad = (weights * r)[:, None] * (n @ rot)
+    y, r, n, jac = state(rot, cz)
+    wrn = (weights * r)[:, None] * n
+    # x'_v = R (x_v - sum_u w_u x_u) + c_z e_z: the centring moves every vertex.
+    grad = (wrn - weights[:, None] * wrn.sum(axis=0)) @ rot
+    translation = cz * ez - rot @ (weights @ x)
     return Distance(value=0.5 * float(weights @ (r * r)), grad=grad, residual=r, rotation=rot,
-                    translation=trans, aligned=y,
-                    stationarity=float(np.linalg.norm(jac.T @ (weights * r))))
+                    translation=translation, aligned=y,
+                    stationarity=float(np.linalg.norm(jac.T @ (weights * r))), shift=cz)

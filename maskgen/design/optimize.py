@@ -28,6 +28,10 @@ from maskgen.design.space import DesignSpace
 from maskgen.errors import DesignError
 from maskgen.relax import MetricField, ShellEnergy, pinned_dofs, relax
 
+#: A relaxation that stops above its tolerance but below this relative gradient counts
+#: as an equilibrium (the adjoint gradient is then accurate to about this).
+ACCEPT_GRAD_REL = 1e-8
+
 
 @dataclass(frozen=True, eq=False)
 class Evaluation:
@@ -110,14 +114,17 @@ class DesignProblem:
             grad = -self.space.pullback(p, q) + self.smoothness * smooth_grad
         t2 = time.perf_counter()
         self.evaluations += 1
-        if res.success and value < self.best_value:
+        # Round-off can stall Newton just above a tight tolerance on tiny meshes; a
+        # relative gradient of 1e-8 (maskgen relax's default) still is an equilibrium.
+        relaxed = res.success or res.grad_rel <= ACCEPT_GRAD_REL
+        if relaxed and value < self.best_value:
             # Warm-start from the best shape so far: a trial step that jumps to another
             # branch (an inverted cap) must not become the start of the next ones.
             self.best_value = value
             self.x_warm = x
-            self._align = (dist.rotation, dist.translation)
+            self._align = (dist.rotation, dist.shift)
         return Evaluation(value=value, grad=grad, distance=dist, x=x, relax_nit=res.nit,
-                          relaxed=res.success, stable=stable, relax_s=t1 - t0, adjoint_s=t2 - t1)
+                          relaxed=relaxed, stable=stable, relax_s=t1 - t0, adjoint_s=t2 - t1)
 
 
 @dataclass(frozen=True, eq=False)

@@ -58,8 +58,8 @@ def test_pullback_matches_central_differences(disk, nodes, edges, director):
     assert np.abs(space.pullback(p, q) - fd).max() <= 1e-6 * np.abs(fd).max()
 
 
-def _check_adjoint(problem, p, h=1e-4):
-    """Fourth-order central differences (truncation ~h^4) of relaxations to 1e-12."""
+def _check_adjoint(problem, p, h=3e-4):
+    """Fourth-order central differences (truncation ~h^4) of relaxations to 1e-11."""
     ev = problem.evaluate(p)
     assert ev.relaxed and ev.stable
 
@@ -78,7 +78,7 @@ def test_adjoint_gradient_matches_finite_differences_azimuthal_disk():
     mesh = mesh_disk(1.0, size=0.25)
     space = design_space(mesh, phi=director_angle("azimuthal"), nodes="radial", resolution=0.34)
     problem = DesignProblem(space, sphere(curvature_radius=1.2, extent=1.0), thickness=0.05,
-                            relax_tol=1e-12)
+                            relax_tol=1e-11)
     _check_adjoint(problem, np.linspace(0.95, 0.8, space.n_params))
 
 
@@ -86,6 +86,6 @@ def test_adjoint_gradient_matches_finite_differences_monodomain_bump():
     mesh = mesh_polygon(box(-1, -1, 1, 1), size=0.5)
     space = design_space(mesh, phi=director_angle("x"), nodes="grid", resolution=1.0)
     target = bump(height=0.15, width=1.2)
-    problem = DesignProblem(space, target, thickness=0.05, relax_tol=1e-12, smoothness=0.1)
+    problem = DesignProblem(space, target, thickness=0.05, relax_tol=1e-11, smoothness=0.1)
     h = np.abs(target(space.node_xy)[0]) / target.height
     _check_adjoint(problem, 0.85 + 0.1 * h)

@@ -6,7 +6,8 @@ user's curve; between stations P -> T the walk follows one family of compatible
 curves for arclength ``a`` and then the other for ``b`` so that it lands on T.  The
 straight decomposition of the chord on the two compatible directions at its midpoint
 gives ``(a, b)``; Newton's method on the traced end point
-(:func:`maskgen.director.trace.trace`) makes the landing exact (to 1e-10 of the
+(:func:`maskgen.director.trace.trace`; Broyden's update of the Jacobian) makes the
+landing exact (to 1e-10 of the
 tooth).  Each leg is a traced compatible curve, drawn as chords of at most
 ``chord`` times the distance to the director's defect (or the tooth).  The joints
 between legs are the pattern's tips; their deficits come from the exact leg
@@ -29,7 +30,7 @@ from maskgen.material import Material
 #: Polygon chord along a leg, as a fraction of the distance to the nearest defect.
 LEG_CHORD = 0.05
 #: Newton iterations allowed to land a tooth on its station.
-MAX_NEWTON = 12
+MAX_NEWTON = 30
 
 
 @dataclass(frozen=True)
@@ -92,6 +93,7 @@ def _tooth(field, material, p, t, core, min_leg, last):
         leg = _leg(field, material, p, fam[k], dirs[k], ln, core)
         return [leg]
     d1, d2 = dirs[i], dirs[j]
+    jac = previous = None
     for _ in range(MAX_NEWTON):
         first = _leg(field, material, p, fam[i], d1, a, core)
         mid = first.end if first is not None else p
@@ -101,11 +103,16 @@ def _tooth(field, material, p, t, core, min_leg, last):
         miss = end - t
         if math.hypot(miss[0], miss[1]) <= 1e-10 * length:
             break
-        # the end moves along the first leg's end tangent (carried by the second leg)
-        # with a and along the second's with b
-        ta = tangent(field, material, end, fam[i], d1)[0]
-        tb = tangent(field, material, end, fam[j], h2)[0]
-        jac = np.column_stack([ta, tb])
+        if jac is None:
+            # to first order the end moves along the two families' tangents there
+            jac = np.column_stack([tangent(field, material, end, fam[i], d1)[0],
+                                   tangent(field, material, end, fam[j], h2)[0]])
+        else:  # Broyden's update from the last step (the director turns along the legs)
+            step_ab, step_miss = np.array([a, b]) - previous[0], miss - previous[1]
+            denom = float(step_ab @ step_ab)
+            if denom > 0:
+                jac = jac + np.outer(step_miss - jac @ step_ab, step_ab) / denom
+        previous = (np.array([a, b]), miss)
         da, db = np.linalg.solve(jac, -miss)
         a, b = max(a + da, 0.0), max(b + db, 0.0)
     else:

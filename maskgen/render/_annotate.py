@@ -108,6 +108,11 @@ def label_lines(layout: Layout, options: RenderOptions, version: str) -> list[tu
              f"{m.theta_deg:.4f} deg  lam_perp = {m.lam_perp:.6g}{warn}")
     line2 = f"{options.tone.statement} (black = opaque)  {mirror_statement(options.mirror)}"
     line3 = (f"↔ = director  maskgen {version}", f"<-> = director  maskgen {version}")
+    if layout.director is not None:  # a patterned director (docs/director.md): name it
+        d = layout.director
+        where = f" about ({d.center_mm[0]:g}, {d.center_mm[1]:g}) mm" if d.defects and d.kind != "grid" else ""
+        line3 = (f"director: {d.spec()}{where}  ↔ = x  maskgen {version}",
+                 f"director: {d.spec()}{where}  <-> = x  maskgen {version}")
     return [line1, (line2, line2), line3]
 
 

@@ -71,9 +71,15 @@ def mask_picture(layout: Layout, options: RenderOptions, provenance: Mapping[str
 
     svg = svg_bytes(layout, dataclasses.replace(options, scale_bar=True), provenance).decode("utf-8")
     w, h = _svg_size_mm(svg)
+    director = ""
+    if layout.director is not None:  # the patterned director, faint, on the preview only
+        from maskgen.render.director_lines import svg_with_line_field
+
+        svg = svg_with_line_field(svg, layout, options)
+        director = f" Faint blue ticks: the {layout.director.spec()} director (not on the mask)."
     return Picture(f"{layout.name} mask, {options.tone.statement}"
                    f"{', mirrored' if options.mirror else ''}; black is opaque. Page {w:g} × {h:g} mm "
-                   f"(sheet plus a {options.margin_mm:g} mm margin).", w, h, svg=svg)
+                   f"(sheet plus a {options.margin_mm:g} mm margin).{director}", w, h, svg=svg)
 
 
 def pattern_shape(layout: Layout, *, thickness_mm: float | None = None) -> tuple[ShapeView, list[Figure], list[Plot]]:

@@ -41,8 +41,10 @@ class Quality(str, Enum):
 
 #: quality -> (element size as a fraction of the scene length L, relative gradient tol)
 PRESETS = {Quality.DRAFT: (1 / 8, 1e-6), Quality.NORMAL: (1 / 16, 1e-8), Quality.FINE: (1 / 32, 1e-9)}
-#: quality -> the shape accuracy it aims at, a fraction of L (issue 11): a disk whose
-#: estimated discretisation error is above it is refined (:func:`refine_to_accuracy`)
+#: quality -> the shape accuracy its mesh is sized for, a fraction of L (issue 11; what
+#: each delivers is measured in bench/RESULTS.md, relax_tradeoff).  The presets keep
+#: their mesh; ``accuracy=`` refines a disk until its (conservative) estimate is within
+#: the value asked for (:func:`refine_to_accuracy`).
 ACCURACY = {Quality.DRAFT: 0.02, Quality.NORMAL: 0.005, Quality.FINE: 0.0015}
 #: Most subdivisions refining to an accuracy may add (each multiplies the vertices by ~4).
 MAX_REFINEMENTS = 2
@@ -376,10 +378,10 @@ def relax_settings(source, *, quality: str = "normal", mesh_size: float | None =
     """Checked settings for relaxing ``source`` (a Layout or a disk design).
 
     ``quality`` presets the element size (a fraction of the sheet's half-side or the disk
-    radius, :data:`PRESETS`), the tolerance and the accuracy aimed at (:data:`ACCURACY`);
-    ``mesh_size`` (mm), ``tol`` and ``accuracy`` (a fraction of that length, in
-    [1e-4, 0.5]) override them; ``thickness`` defaults to 0.02 of that length.  An
-    explicit ``mesh_size`` without ``accuracy`` keeps that mesh (no refinement).
+    radius, :data:`PRESETS`) and the tolerance; ``mesh_size`` (mm) and ``tol`` override
+    them.  ``accuracy`` (a fraction of that length, in [1e-4, 0.5]) asks for a shape
+    accuracy: a disk is subdivided until its estimated discretisation error is within it
+    (:func:`refine_to_accuracy`).  ``thickness`` defaults to 0.02 of that length.
     """
     disk = _disk_design(source)
     if disk is not None:
@@ -411,10 +413,8 @@ def relax_settings(source, *, quality: str = "normal", mesh_size: float | None =
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 63:
         raise MaskgenError(f"seed={seed!r} must be an integer in [0, 2**63 - 1]")
     t = thickness if thickness is not None else 0.02 * length
-    if accuracy is None:
-        accuracy = None if mesh_size is not None else ACCURACY[quality]
-    elif isinstance(accuracy, bool) or not isinstance(accuracy, (int, float)) \
-            or not (math.isfinite(accuracy) and 1e-4 <= accuracy <= 0.5):
+    if accuracy is not None and (isinstance(accuracy, bool) or not isinstance(accuracy, (int, float))
+                                 or not (math.isfinite(accuracy) and 1e-4 <= accuracy <= 0.5)):
         raise MaskgenError(f"accuracy={accuracy!r} must be a fraction of the scene length in "
                            "[0.0001, 0.5] (0.01%-50%)")
     return RelaxSettings(name, length, size, tol, max_iter, t, quality.value, model, seed,
@@ -501,6 +501,8 @@ class ShapePreview:
             "min_angle_deg": sc.mesh.min_angle_deg,
             "element_size_mm": st.element_size_mm / 2 ** self.refinements,
             "quality": st.quality, "accuracy_requested_relative": st.accuracy,
+            "accuracy_aimed_relative": (st.accuracy if st.accuracy is not None
+                                        else ACCURACY[Quality(st.quality)]),
             "refinements": self.refinements, "tolerance": st.tolerance, "thickness_mm": st.thickness_mm,
             "length_mm": sc.length_mm,
             **{f"{name}_energy": value for name, value in pv.energies.items()},

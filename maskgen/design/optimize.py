@@ -26,7 +26,7 @@ from maskgen.design.adjoint import adjoint_solve, bending_form_derivative, metri
 from maskgen.design.objective import Distance, HeightTarget, aligned_distance, vertex_weights
 from maskgen.design.space import DesignSpace
 from maskgen.errors import DesignError
-from maskgen.relax import MetricField, ShellEnergy, pinned_dofs, relax
+from maskgen.relax import MetricField, RelaxStatus, ShellEnergy, pinned_dofs, relax
 
 #: A relaxation that stops above its tolerance but below this relative gradient counts
 #: as an equilibrium (the adjoint gradient is then accurate to about this).
@@ -101,6 +101,8 @@ class DesignProblem:
         p = np.asarray(p, dtype=np.float64)
         t0 = time.perf_counter()
         shell, res = self.relax(p)
+        if res.status is RelaxStatus.INTERRUPTED:   # relax() keeps Ctrl-C to itself
+            raise KeyboardInterrupt
         t1 = time.perf_counter()
         x = np.array(res.x)
         dist = aligned_distance(x, self.target, self.weights, start=self._align)

@@ -34,6 +34,8 @@ _LAZY = {
     "load_calibration": "maskgen.api", "load_template": "maskgen.api",
     "Layout": "maskgen.layout", "RenderOptions": "maskgen.render.options",
     "read_layout": "maskgen.render", "format_names": "maskgen.render.formats",
+    "parse_director": "maskgen.director", "DirectorField": "maskgen.director",
+    "trace_compatible": "maskgen.director",
 }
 
 __all__ = ["MaskgenError", "Material", "__version__", *sorted(_LAZY)]

@@ -91,11 +91,13 @@ def _run(make, h, t, tol):
 def tradeoff(budget_s: float = 60.0, only: tuple[str, ...] = ()) -> None:
     """The table, a row appended to bench/RESULTS.md as each run ends."""
     head = ("| scene | quality | vertices | iterations | factorisations | wall s | CPU s | peak MiB "
-            "| status | shape error % L | estimate % L |\n|---|---|---|---|---|---|---|---|---|---|---|")
+            "| status | shape error max / RMS % L | estimated discretisation error % L |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|")
     _append(_header("relax_tradeoff") + "Command: `python bench/relax_tradeoff.py` (or `... tradeoff "
             "SCENE...` for some scenes). t = 0.02 L; element size = preset fraction x L (draft 1/8, "
-            "normal 1/16, fine 1/32); disks on nested meshes (the estimate: Richardson against the "
-            "mesh each subdivides, p = 1); shape error: vertex distance after rigid alignment from "
+            "normal 1/16, fine 1/32); disks on nested meshes with the chord-corrected edge-length "
+            "metric (the estimate: Richardson against the mesh each subdivides, p = 1, safety "
+            "factor 1.25); shape error: vertex distance after rigid alignment from "
             "the designed surface (disks) or the isometry (cone, anti-cone, array: the pyramid or "
             "saddle, which the relaxed sheet leaves by design; the bi-strip has none). Wall includes "
             "meshing, metric, relaxation and the estimate's coarse relaxation. Finer presets of a "
@@ -108,10 +110,11 @@ def tradeoff(budget_s: float = 60.0, only: tuple[str, ...] = ()) -> None:
             sc, pv, wall, cpu, peak = _run(make, frac * length, 0.02 * length, tol)
             m = measure(pv)
             err = m.get("shape_error_relative", math.nan)
+            rms = m.get("shape_error_rms_mm", math.nan) / length
             est = pv.estimate.max_relative if pv.estimate is not None else math.nan
             _append(f"| {name} | {quality.value} | {sc.mesh.n_vertices} | {pv.result.nit} | "
                     f"{pv.result.factorisations} | {wall:.2f} | {cpu:.2f} | {peak:.0f} | "
-                    f"{pv.result.status.value} | {100 * err:.3g} | {100 * est:.3g} |\n")
+                    f"{pv.result.status.value} | {100 * err:.3g} / {100 * rms:.3g} | {100 * est:.3g} |\n")
             if wall > budget_s:
                 break
 
@@ -123,55 +126,76 @@ def _forward(design, points):
     return np.column_stack([points * scale[:, None], -np.interp(R, shape.R_mm, shape.z_mm)])
 
 
-def accuracy(levels: int = 4) -> None:
-    """Issue 11's sphere-cap table, before (centroid metric) and after (edge lengths)."""
-    d = disk.design(disk.SphereCap(curvature_radius=7.0), 10.0)
-    h0 = 1.25
-    meshes = [mesh_disk(10.0, size=h0, center_size=h0 / 3, levels=0)]
+def _disk_targets():
+    """(name, design) of the four closed-form disk targets issue 11 measures."""
+    return [("sphere cap", disk.design(disk.SphereCap(curvature_radius=7.0), 10.0)),
+            ("cylinder", disk.design(disk.Cylinder(inner_radius=5.0), 10.0)),
+            ("negative-K", disk.design(disk.NegativeK(2.0, 3.0), 4.5)),
+            ("profile (Gaussian bump)", disk.design(_bump(), 10.0))]
+
+
+def _nested_meshes(d, levels: int):
+    h0 = d.radius / 8                                  # the draft preset's element
+    circles = (d.radius,) + ((d.hole,) if d.hole > 0 else ())
+    meshes = [mesh_disk(d.radius, hole=d.hole, size=h0,
+                        center_size=h0 / 3 if d.hole == 0 else None, levels=0)]
     for _ in range(levels - 1):
-        meshes.append(subdivide(meshes[-1], circles=(10.0,)))
-    hs = [h0 / 2 ** k for k in range(levels)]
-    lines = []
-    for t in (0.025, 0.2):
-        for rule in ("centroid", "edges"):
-            xs, design_err, its = [], [], []
+        meshes.append(subdivide(meshes[-1], circles=circles))
+    return h0, meshes
+
+
+#: Largest level the accuracy study relaxes, per (target, t/L): the Gaussian bump's thin
+#: limit takes 40-90 Newton iterations per level (a near-isometric soft mode, not the mesh).
+_ACCURACY_CAP = {("profile (Gaussian bump)", 0.0025): 1000}
+
+
+def accuracy(levels: int = 4, max_vertices: int = 16000, only: tuple[str, ...] = ()) -> None:
+    """Discretisation error (distance from the finest nested solution at the same t) and
+    the thin-limit distance from the design, per level, for the four disk targets."""
+    _append(_header("relax_tradeoff accuracy") + "Command: `python bench/relax_tradeoff.py accuracy "
+            "[TARGET...]`. "
+            "The four closed-form disk targets on nested meshes (the draft element L/8 subdivided: "
+            "levels = draft, normal, fine, finer), t/L = 0.0025 (thin limit) and 0.02 (default), "
+            "edge-length metric with the chord correction, tol 1e-10. 'design' = largest distance "
+            "from the designed surface after rigid alignment on the seed, % of L (includes the "
+            "physical rim boundary layer); 'discretisation' = largest distance from the finest "
+            "level's solution at the same t, at the coarsest level's vertices, % of L; slope = "
+            "polyfit(log h, log err) over those levels, 'last' = log2 of the last ratio (the finest "
+            "level's own error biases a second-order error's 'last' up: an exact h^2 shows as "
+            "log2(5) = 2.3 with four levels, an exact h as log2(3) = 1.6). Wall per level: "
+            "relaxation only, on a shared, loaded machine.\n\n"
+            "| target | t/L | vertices | design error % per level | discretisation error % | slope | "
+            "last | Newton iterations | wall s |\n|---|---|---|---|---|---|---|---|---|\n")
+    for name, d in _disk_targets():
+        if only and name not in only:
+            continue
+        h0, meshes = _nested_meshes(d, levels)
+        for t_rel in (0.0025, 0.02):
+            xs, design_err, its, wall = [], [], [], []
             for k, mesh in enumerate(meshes):
-                if rule == "centroid" and k == levels - 1:
-                    break          # 15k vertices at 30+ iterations: minutes; the trend is clear
-                metric = azimuthal_metric(mesh, d.lambda_at, d.nu, t, quadrature=rule)
-                seed = _forward(d, mesh.points)
-                res = relax(ShellEnergy(mesh, metric), seed, tol=1e-9, max_iter=400)
+                if mesh.n_vertices > _ACCURACY_CAP.get((name, t_rel), max_vertices):
+                    break
+                w0 = time.perf_counter()
+                sc = disk_scene(d, thickness=t_rel * d.radius, element_size=h0 / 2 ** k,
+                                mesh=mesh)
+                res = relax(ShellEnergy(sc.mesh, sc.metric), sc.seed, tol=1e-10, max_iter=400)
+                wall.append(time.perf_counter() - w0)
                 xs.append(res.x)
                 its.append(res.nit)
-                dist = meridian_distance(rigid_align(res.x, seed), d.psi_mm, -np.asarray(d.z_mm))
-                design_err.append(100 * dist.max() / 10.0)
-                print(t, rule, mesh.n_vertices, res.nit, design_err[-1], flush=True)
-            n = len(xs)
-            line = [f"| {t} | {rule} | " + " / ".join(f"{e:.3g}" for e in design_err)
-                    + f" | {np.polyfit(np.log(hs[:n]), np.log(design_err), 1)[0]:.2f} | "
-                    + " / ".join(map(str, its))]
-            if rule == "edges" and n == levels:
-                # discretisation error: distance from the finest nested solution, at the
-                # coarsest level's vertices (shared by every level)
-                n0 = meshes[0].n_vertices
-                disc = [100 * shape_error(x[:n0], xs[-1][:n0], 10.0).max_mm / 10.0 for x in xs[:-1]]
-                line.append(" / ".join(f"{e:.3g}" for e in disc)
-                            + f" | {np.polyfit(np.log(hs[:-1]), np.log(disc), 1)[0]:.2f} |")
-            else:
-                line.append(" | |")
-            lines.append(" | ".join(line))
-    counts = " / ".join(str(m.n_vertices) for m in meshes)
-    _append(_header("relax_tradeoff accuracy") + "Command: `python bench/relax_tradeoff.py accuracy`. "
-            "Sphere cap `disk sphere --radius 10 --curvature-radius 7`, nested meshes (h = 1.25 mm "
-            f"subdivided; vertices {counts}), tol 1e-9. 'design' = largest distance from the designed "
-            "sphere after the rigid alignment on the seed, % of R (includes the physical rim "
-            "boundary layer, ~0.12 % at t = 0.025 and ~1 % at t = 0.2); 'discretisation' = largest "
-            "distance from the finest level's solution at the coarsest level's vertices, % of R. "
-            "Slopes: np.polyfit(log h, log err). centroid = the metric sampled per face (before), "
-            "edges = edge-length (Regge) metric (after).\n\n"
-            "| t mm | metric | design error % per level | slope | Newton iterations | "
-            "discretisation error % | slope |\n|---|---|---|---|---|---|---|\n"
-            + "\n".join(lines) + "\n")
+                dist = meridian_distance(rigid_align(res.x, sc.seed), d.psi_mm, -np.asarray(d.z_mm))
+                design_err.append(100 * dist.max() / d.radius)
+                print(name, t_rel, mesh.n_vertices, res.nit, res.status.value, design_err[-1],
+                      f"{wall[-1]:.1f}s", flush=True)
+            n0 = meshes[0].n_vertices
+            disc = [100 * shape_error(x[:n0], xs[-1][:n0], d.radius).max_mm / d.radius
+                    for x in xs[:-1]]
+            hs = [h0 / 2 ** k for k in range(len(disc))]
+            slope = (f"{np.polyfit(np.log(hs), np.log(disc), 1)[0]:.2f}" if len(disc) > 1 else "")
+            last = (f"{np.log(disc[-2] / disc[-1]) / np.log(2):.2f}" if len(disc) > 1 else "")
+            _append(f"| {name} | {t_rel} | {' / '.join(str(m.n_vertices) for m in meshes[:len(xs)])} | "
+                        f"{' / '.join(f'{e:.3g}' for e in design_err)} | "
+                        f"{' / '.join(f'{e:.3g}' for e in disc)} | {slope} | {last} | "
+                        f"{' / '.join(map(str, its))} | {' / '.join(f'{w:.1f}' for w in wall)} |\n")
 
 
 def thickness() -> None:
@@ -212,4 +236,5 @@ if __name__ == "__main__":
 
         tradeoff(float(os.environ.get("BUDGET_S", 60)), only=tuple(sys.argv[2:]))
     else:
-        {"accuracy": accuracy, "big": big, "thickness": thickness}[mode]()
+        {"accuracy": lambda: accuracy(only=tuple(sys.argv[2:])), "big": big,
+         "thickness": thickness}[mode]()

@@ -31,6 +31,7 @@ from maskgen import resources
 from maskgen.errors import GeometryError
 from maskgen.layout import Layout, as_multipolygon
 from maskgen.relax._mesh_conform import conform, improve, smooth, triangle_angles_deg
+from maskgen.relax._mesh_flip import even_valences
 from maskgen.relax._mesh_refine import subdivide
 from maskgen.relax._mesh_pslg import (feature_sizes, gather_segments, narrow_gaps,
                                       node_segments, resample_edges)
@@ -343,7 +344,9 @@ def mesh_disk(radius: float, *, hole: float = 0.0, size: float,
     Returns
     -------
     Mesh
-        ``region`` is 0 everywhere.  Rim vertices lie on the true circles, so the mesh
+        ``region`` is 0 everywhere; edges flipped to even out the valences before
+        subdividing (:func:`maskgen.relax._mesh_flip.even_valences`, the smallest angle
+        never worse).  Rim vertices lie on the true circles, so the mesh
         area is that of :func:`disk_polygon` with ``2**levels`` times the rim vertices
         of the coarse mesh (slightly below ``pi (R^2 - hole^2)``).
     """
@@ -359,6 +362,9 @@ def mesh_disk(radius: float, *, hole: float = 0.0, size: float,
                         refine_size=None if center_size is None else center_size * scale,
                         grading=grading, smooth_iterations=smooth_iterations, seed=seed,
                         max_vertices=max_vertices, subdivisions=levels)
+    # a disk has no interfaces inside: flips may even out the valences (a valence-8
+    # vertex carried the sphere cap's largest interior error, kept by every subdivision)
+    mesh = even_valences(mesh)
     circles = (float(radius),) + ((float(hole),) if hole > 0 else ())
     for _ in range(levels):
         mesh = subdivide(mesh, circles=circles)

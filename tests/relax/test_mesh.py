@@ -352,3 +352,28 @@ def test_nested_disk_rim_stays_on_the_circles():
     boundary[edges[count == 1].ravel()] = True
     np.testing.assert_array_equal(boundary, rim)
     assert mesh.coarse.coarse is not None and mesh.coarse.coarse.coarse is None
+
+
+def test_flips_even_out_valences_without_worse_angles():
+    from maskgen.relax._hinge import build_topology
+    from maskgen.relax._mesh_flip import _cost, even_valences
+    from maskgen.relax.measure import boundary_vertices
+    from maskgen.relax.mesh import disk_polygon
+
+    raw = mesh_polygon(disk_polygon(10.0, size=1.25), size=1.25, refine_points=[[0.0, 0.0]],
+                       refine_size=1.25 / 3)
+    flipped = even_valences(raw)
+
+    def cost(m):
+        faces_at = np.bincount(m.faces.ravel(), minlength=m.n_vertices)
+        rim = boundary_vertices(m.faces, m.n_vertices)
+        return sum(_cost(int(f + r), bool(r)) for f, r in zip(faces_at, rim))  # edges = faces + rim
+
+    assert cost(flipped) < cost(raw)
+    assert np.bincount(raw.faces.ravel()).max() == 8 and np.bincount(flipped.faces.ravel()).max() <= 7
+    assert flipped.min_angle_deg >= raw.min_angle_deg
+    assert np.all(flipped.face_areas() > 0)                       # still counter-clockwise
+    assert flipped.face_areas().sum() == pytest.approx(raw.face_areas().sum(), rel=1e-12)
+    build_topology(flipped.faces, flipped.n_vertices)             # still a manifold
+    disk = mesh_disk(10.0, size=1.25, center_size=1.25 / 3, levels=0)   # mesh_disk flips
+    np.testing.assert_array_equal(np.sort(disk.faces, axis=1), np.sort(flipped.faces, axis=1))

@@ -149,7 +149,8 @@ def _nested_meshes(d, levels: int):
 _ACCURACY_CAP = {("profile (Gaussian bump)", 0.0025): 1000}
 
 
-def accuracy(levels: int = 4, max_vertices: int = 16000, only: tuple[str, ...] = ()) -> None:
+def accuracy(levels: int = 4, max_vertices: int = 16000, only: tuple[str, ...] = (),
+             thicknesses: tuple[float, ...] = (0.0025, 0.02)) -> None:
     """Discretisation error (distance from the finest nested solution at the same t) and
     the thin-limit distance from the design, per level, for the four disk targets."""
     _append(_header("relax_tradeoff accuracy") + "Command: `python bench/relax_tradeoff.py accuracy "
@@ -160,7 +161,7 @@ def accuracy(levels: int = 4, max_vertices: int = 16000, only: tuple[str, ...] =
             "from the designed surface after rigid alignment on the seed, % of L (includes the "
             "physical rim boundary layer); 'discretisation' = largest distance from the finest "
             "level's solution at the same t, at the coarsest level's vertices, % of L; slope = "
-            "polyfit(log h, log err) over those levels, 'last' = log2 of the last ratio (the finest "
+            "polyfit(log h, log err) over those levels (env T_REL=0.1,0.02 picks other t/L), 'last' = log2 of the last ratio (the finest "
             "level's own error biases a second-order error's 'last' up: an exact h^2 shows as "
             "log2(5) = 2.3 with four levels, an exact h as log2(3) = 1.6). Wall per level: "
             "relaxation only, on a shared, loaded machine.\n\n"
@@ -170,7 +171,7 @@ def accuracy(levels: int = 4, max_vertices: int = 16000, only: tuple[str, ...] =
         if only and name not in only:
             continue
         h0, meshes = _nested_meshes(d, levels)
-        for t_rel in (0.0025, 0.02):
+        for t_rel in thicknesses:
             xs, design_err, its, wall = [], [], [], []
             for k, mesh in enumerate(meshes):
                 if mesh.n_vertices > _ACCURACY_CAP.get((name, t_rel), max_vertices):
@@ -236,5 +237,8 @@ if __name__ == "__main__":
 
         tradeoff(float(os.environ.get("BUDGET_S", 60)), only=tuple(sys.argv[2:]))
     else:
-        {"accuracy": lambda: accuracy(only=tuple(sys.argv[2:])), "big": big,
+        import os
+
+        t_rel = tuple(float(v) for v in os.environ.get("T_REL", "0.0025,0.02").split(","))
+        {"accuracy": lambda: accuracy(only=tuple(sys.argv[2:]), thicknesses=t_rel), "big": big,
          "thickness": thickness}[mode]()

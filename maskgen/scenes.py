@@ -556,8 +556,8 @@ def _discretisation_key(estimate, scene: Scene, result) -> dict:
     """The report's ``estimated_discretisation_error`` (Richardson, docs/physics.md §5.4)."""
     if estimate is None:
         why = ("no relaxation (isometry model)" if result is None else
-               "the mesh is not nested (on/off layouts are meshed once; only disk scenes carry "
-               "a coarse mesh to compare with)")
+               "the relaxation did not converge" if not result.success else
+               "no coarse relaxation to compare with")
         return {"max_mm": None, "rms_mm": None, "max_relative": None, "rms_relative": None,
                 "why_none": why}
     return {"max_mm": estimate.max_mm, "rms_mm": estimate.rms_mm,
@@ -566,8 +566,11 @@ def _discretisation_key(estimate, scene: Scene, result) -> dict:
             "order_assumed": estimate.order, "safety_factor": estimate.safety,
             "coarse_vertices": estimate.coarse_vertices,
             "coarse_converged": bool(estimate.coarse_result.success),
-            "method": "F_s |x_h - x_2h| / (2^p - 1) against a relaxation on the mesh this one "
-                      "subdivides (Richardson, with Roache's safety factor F_s)"}
+            "method": ("F_s |x_h - x_2h| / (2^p - 1) against a relaxation on the mesh this one "
+                       "subdivides" if scene.kind == "disk" else
+                       "F_s |x_h - I x_2h| / (2^p - 1) against a relaxation on the layout meshed "
+                       "at twice the element size, interpolated at these vertices")
+                      + " (Richardson, with Roache's safety factor F_s)"}
 
 
 def _jsonable(v):
@@ -586,9 +589,31 @@ def run_scene(scene: Scene, settings: RelaxSettings, *, warnings=(), callback=No
     t0 = time.perf_counter() if started is None else started
     pv = run_preview(scene, model=settings.model, tol=settings.tolerance,
                      max_iter=settings.max_iter, seed=settings.seed, callback=callback)
+    pv = _with_layout_estimate(pv, settings)
     pv, refinements = refine_to_accuracy(pv, settings, callback=callback)
     wall = time.perf_counter() - t0
     return ShapePreview(settings, pv.scene, pv, measure(pv), tuple(warnings), wall, refinements)
+
+
+#: An on/off preview's error estimate relaxes the layout on elements this much larger.
+ESTIMATE_COARSENING = 2.0
+
+
+def _with_layout_estimate(preview: Preview, settings: RelaxSettings) -> Preview:
+    """An on/off preview with its Richardson estimate against the layout meshed at
+    :data:`ESTIMATE_COARSENING` times the element size (not nested: compared through
+    the coarse shape interpolated at the preview's vertices)."""
+    from maskgen.relax.estimate import interpolated_estimate
+
+    sc = preview.scene
+    if (sc.kind != "onoff" or preview.estimate is not None or preview.result is None
+            or not preview.result.success):
+        return preview
+    coarse = layout_scene(sc.layout, thickness=sc.thickness_mm, coarse_start=False,
+                          element_size=ESTIMATE_COARSENING * settings.element_size_mm)
+    estimate = interpolated_estimate(preview.x, sc.mesh, ShellEnergy(coarse.mesh, coarse.metric),
+                                     sc.length_mm, tol=settings.tolerance, seed=settings.seed)
+    return replace(preview, estimate=estimate)
 
 
 def refine_to_accuracy(preview: Preview, settings: RelaxSettings, *, callback=None,

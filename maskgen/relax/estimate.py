@@ -21,7 +21,7 @@ Two numbers a preview needs (docs/physics.md §5.4):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -148,6 +148,29 @@ def richardson_estimate(x_fine: np.ndarray, coarse_energy, length_mm: float, *,
         raise GeometryError(f"x_fine must have at least the coarse mesh's {n} vertices")
     result = relax(coarse_energy, x_fine[:n], tol=tol, max_iter=max_iter, seed=seed, perturb=0.0)
     return estimate_from(x_fine[:n], result, length_mm, order=order, safety=safety)
+
+
+def interpolated_estimate(x_fine: np.ndarray, fine_mesh, coarse_energy, length_mm: float, *,
+                          order: float = 1.0, safety: float = SAFETY, tol: float = 1e-9,
+                          max_iter: int = 100, seed: int = 0) -> ErrorEstimate:
+    """The estimate for a mesh that subdivides no coarser one (an on/off layout's).
+
+    The scene is relaxed on ``coarse_energy``'s mesh (about twice the element size),
+    started from ``x_fine`` interpolated there, and its piecewise-linear shape is read
+    back at the fine vertices (:func:`maskgen.relax.seeds_coarse.interpolate`): the
+    difference is the same Richardson difference plus the coarse interpolation error
+    (O(h^2), which only enlarges the estimate).
+    """
+    from maskgen.relax.seeds_coarse import interpolate
+    from maskgen.relax.solver import relax
+
+    x_fine = np.asarray(x_fine, float)
+    start = interpolate(fine_mesh, x_fine, coarse_energy.mesh.points)
+    result = relax(coarse_energy, start, tol=tol, max_iter=max_iter, seed=seed, perturb=0.0)
+    back = interpolate(coarse_energy.mesh, result.x, fine_mesh.points)
+    estimate = estimate_from(x_fine, replace(result, x=back), length_mm, order=order,
+                             safety=safety)
+    return replace(estimate, coarse_vertices=coarse_energy.mesh.n_vertices, coarse_result=result)
 
 
 def estimate_from(x_fine_at_coarse: np.ndarray, coarse_result, length_mm: float, *,

@@ -19,6 +19,10 @@ def test_relax_cone_all_outputs_and_report(run):
                 "final_gradient_norm", "measured", "model"):
         assert key in rep
     assert rep["converged"] and "pyramid" in rep["model"]
+    est, err = rep["estimated_discretisation_error"], rep["shape_error"]
+    assert 0 < est["max_mm"] < 0.05 * rep["length_mm"] and "interpolated" in est["method"]
+    assert est["max_relative"] == pytest.approx(est["max_mm"] / rep["length_mm"])
+    assert err["max_mm"] >= err["rms_mm"] > 0 and "isometry" in err["against"]
     assert rep["measured"]["tips"][0]["measured_deg"] == pytest.approx(35.994, rel=0.1)
     x, ref, faces = read_obj(Path("c.obj").read_bytes())
     ply = read_ply(Path("c.ply").read_bytes())

@@ -36,6 +36,8 @@ from maskgen.relax import MetricField, ShellEnergy, relax
 
 RESULTS = Path(__file__).with_name("RESULTS.md")
 NU = 0.5
+#: Cone cases (lam_par) on the plain mesh; then 0.85 again with the tip refined to 0.25 mm.
+CONE_LAMBDAS = (0.85, 0.7)
 
 
 def _header(name: str) -> str:
@@ -90,13 +92,16 @@ def case_sphere() -> list[str]:
 
 
 def case_cone() -> list[str]:
-    rows = ["| alpha deg | lam exact | recovered at R = 0 | RMS deviation, nodes R >= 2.5 mm | max there "
+    rows = ["| alpha deg | mesh at the tip mm (vertices) | lam exact | recovered at R = 0 | RMS deviation, nodes R >= 2.5 mm | max there "
             "| gap RMS / height | gap of the exact uniform lam | iterations / relaxations | wall s | CPU s |",
-            "|---|---|---|---|---|---|---|---|---|---|"]
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
     R0 = 10.0
-    for lam in (0.85, 0.7):
+    from maskgen.relax.mesh import mesh_disk
+
+    cases = [(lam, None) for lam in CONE_LAMBDAS] + [(0.85, 0.25)]
+    for lam, centre in cases:
         alpha = np.degrees(np.arcsin(lam ** (1 + NU)))
-        mesh = make_mesh("disk", 2 * R0, 1.25)
+        mesh = mesh_disk(R0, size=1.25, center_size=centre)
         space = design_space(mesh, phi=director_angle("azimuthal"), nu=NU, nodes="radial",
                              resolution=1.25)
         problem = DesignProblem(space, cone(half_angle_deg=alpha, extent=R0), thickness=0.1)
@@ -105,7 +110,8 @@ def case_cone() -> list[str]:
         away = space.node_xy[:, 0] >= 2.5
         err = result.p[away] / exact - 1
         uniform = problem.evaluate(np.full(space.n_params, exact), gradient=False)
-        rows.append(f"| {alpha:.3f} | {exact:.4f} | {result.p[0]:.4f} | "
+        rows.append(f"| {alpha:.3f} | {centre or 1.25:g} ({mesh.n_vertices}) | {exact:.4f} | "
+                    f"{result.p[0]:.4f} | "
                     f"{100 * np.sqrt(np.mean(err ** 2)):.3f} % | {100 * np.abs(err).max():.3f} % | "
                     f"{100 * result.rms_rel:.3f} % | {100 * uniform.distance.rms / problem.target.height:.3f} % | "
                     f"{result.nit} / {result.nfev} | {result.wall_time_s:.1f} | {cpu:.1f} |")

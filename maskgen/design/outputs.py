@@ -124,7 +124,7 @@ def error_map_png(space: DesignSpace, result: DesignResult, height_mm: float) ->
 def frames_grid(space: DesignSpace, p: np.ndarray, calibration) -> dict:
     """Intensity on a regular grid over the sheet (mW/cm^2; NaN off it), for the frames."""
     size = float(np.max(np.ptp(space.mesh.points, axis=0)))
-    step = min(FRAMES_GRID_MM, size / 64)
+    step = max(size / 256, min(FRAMES_GRID_MM, size / 64))   # 64 to 256 samples across
     lam, (x0, y_top) = raster(space, p, step)
     lam_lo, lam_hi = calibration.lambda_range
     inside = np.isfinite(lam)

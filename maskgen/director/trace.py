@@ -74,10 +74,16 @@ class TracedCurve:
             out[sel] = self._pieces[piece](s[sel]).T
         return out
 
-    def polyline(self, chord: Callable[[np.ndarray], np.ndarray] | float) -> np.ndarray:
+    def polyline(self, chord: Callable[[np.ndarray], np.ndarray] | float, *,
+                 cuts: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
         """Points ``(K, 2)`` along the curve, consecutive ones at most ``chord`` mm
         apart in arclength (a number, or a function of position: e.g. a fraction of
-        the distance to a defect); the first and last points are the curve's ends."""
+        the distance to a defect); the first and last points are the curve's ends.
+
+        ``cuts``, ``xy (K, 2) -> (K,)`` signed values, adds the points of the curve
+        where it changes sign (found on the dense output): a boundary then cuts the
+        polyline at a vertex that lies on the curve, not through a chord.
+        """
         L = self.length_mm
         if L == 0:
             return self.points[:1].copy()
@@ -94,6 +100,17 @@ class TracedCurve:
             grid = L * np.arange(n + 1) / n
         pts = self.evaluate(grid)
         pts[0], pts[-1] = self.points[0], self.points[-1]
+        if cuts is not None and len(grid) > 1:
+            value = np.asarray(cuts(pts), float)
+            change = np.flatnonzero(np.sign(value[:-1]) * np.sign(value[1:]) < 0)
+            if len(change):
+                roots = [brentq(lambda u: float(cuts(self.evaluate([u]))[0]), grid[k], grid[k + 1],
+                                xtol=1e-14 * max(1.0, L)) for k in change]
+                grid = np.sort(np.concatenate([grid, roots]))
+                keep = np.concatenate([[True], np.diff(grid) > 0])
+                grid = grid[keep]
+                pts = self.evaluate(grid)
+                pts[0], pts[-1] = self.points[0], self.points[-1]
         return pts
 
 

@@ -272,8 +272,14 @@ def snap(points: Sequence[Sequence[float]], *, lam_par: float = 0.9, nu: float =
         result = snap_polyline(points, lam_par=lam_par, nu=nu, tooth=tooth, closed=closed,
                                corner_deg=corner_deg, min_leg=min_leg)
     else:
+        given = None
+        if sheet_bounds is not None and len(tuple(sheet_bounds)) == 4:
+            b = tuple(map(float, sheet_bounds))
+            if b[2] > b[0] and b[3] > b[1] and all(map(math.isfinite, b)):
+                given = box(*b)  # legs crossing its edge get a vertex there
         result = _snap_on_field(points, field, lam_par=lam_par, nu=nu, tooth=tooth,
-                                closed=closed, corner_deg=corner_deg, min_leg=min_leg)
+                                closed=closed, corner_deg=corner_deg, min_leg=min_leg,
+                                sheet=given)
     material = Material(lam_par, nu)
     curve = np.asarray(points, dtype=float)
     if sheet_bounds is None:
@@ -369,8 +375,10 @@ class _FieldResult:
     chord: float
 
 
-def _snap_on_field(points, field, *, lam_par, nu, tooth, closed, corner_deg, min_leg) -> _FieldResult:
-    """:func:`snap_polyline`'s job on a patterned director (one pass, no straddle shift)."""
+def _snap_on_field(points, field, *, lam_par, nu, tooth, closed, corner_deg, min_leg,
+                   sheet=None) -> _FieldResult:
+    """:func:`snap_polyline`'s job on a patterned director: the stations as placed and
+    shifted to straddle the curve, the simple zig-zag with the smaller deviation wins."""
     from maskgen.patterns.snap_director import LEG_CHORD, snap_on_field
 
     material = Material(lam_par, nu)
@@ -389,12 +397,40 @@ def _snap_on_field(points, field, *, lam_par, nu, tooth, closed, corner_deg, min
                            f"{length / MAX_TEETH:.3g} mm)")
     if not field.covers(tuple(curve.min(axis=0)) + tuple(curve.max(axis=0))):
         raise PatternError(f"director={field.source!r}: the grid does not cover the curve")
+    from maskgen.patterns.snap_director import apex_heights
+
     stations = _stations(curve, tooth, corner_deg, closed)
-    snapped = snap_on_field(curve, stations, field=field, material=material, min_leg=min_leg,
-                            closed=closed, chord=LEG_CHORD)
-    zz = snapped.points
-    dev = float(shapely.hausdorff_distance(LineString(zz), LineString(curve)))
-    return _FieldResult(zz, dev, closed, len(stations), snapped, LEG_CHORD)
+    target = LineString(curve)
+    best = None
+    for shift in (False, True):
+        st = stations
+        if shift:  # straddle the curve: stations move by half the local tooth height
+            h = apex_heights(stations, field, material)
+            chord = np.diff(stations, axis=0)
+            normal = np.column_stack([-chord[:, 1], chord[:, 0]])
+            normal /= np.maximum(np.hypot(normal[:, 0], normal[:, 1]), 1e-300)[:, None]
+            off = np.zeros_like(stations)
+            off[:-1] += -0.25 * h[:, None] * normal
+            off[1:] += -0.25 * h[:, None] * normal
+            if not closed:
+                off[0] = off[-1] = 0.0
+            else:
+                off[0] = off[-1] = off[0] + off[-1]
+            st = stations + off
+        try:
+            snapped = snap_on_field(curve, st, field=field, material=material, min_leg=min_leg,
+                                    closed=closed, chord=LEG_CHORD, sheet=sheet)
+        except PatternError:
+            if shift:  # the shifted stations are an improvement, not a requirement
+                continue
+            raise
+        zz = snapped.points
+        line = LineString(zz)
+        score = (not line.is_simple, float(shapely.hausdorff_distance(line, target)))
+        if best is None or score < best[0]:
+            best = (score, snapped)
+    (_, dev), snapped = best
+    return _FieldResult(snapped.points, dev, closed, len(stations), snapped, LEG_CHORD)
 
 
 def _prepare(v: dict, given: frozenset) -> dict:

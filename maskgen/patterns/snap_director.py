@@ -121,10 +121,29 @@ def _tooth(field, material, p, t, core, min_leg, last):
     return [leg for leg in (first, second) if leg is not None]
 
 
+def apex_heights(stations: np.ndarray, field: DirectorField, material: Material) -> np.ndarray:
+    """Signed height (mm) of each tooth's apex off its chord, from the straight
+    decomposition at the chord's midpoint (what the straddle shift of
+    :func:`maskgen.patterns.snap.snap` needs)."""
+    out = np.zeros(len(stations) - 1)
+    for k, (p, t) in enumerate(zip(stations[:-1], stations[1:])):
+        chord = t - p
+        length = math.hypot(chord[0], chord[1])
+        if length == 0:
+            continue
+        dirs, _ = _directions(field, material, 0.5 * (p + t))
+        i, a, _ = _decompose(chord, dirs)
+        apex = a * dirs[i]
+        out[k] = (chord[0] * apex[1] - chord[1] * apex[0]) / length
+    return out
+
+
 def snap_on_field(curve: np.ndarray, stations: np.ndarray, *, field: DirectorField,
                   material: Material, min_leg: float = 0.05, closed: bool = False,
-                  chord: float = LEG_CHORD) -> FieldSnap:
-    """Compatible zig-zag through ``stations (S, 2)`` mm on ``field``."""
+                  chord: float = LEG_CHORD, sheet=None) -> FieldSnap:
+    """Compatible zig-zag through ``stations (S, 2)`` mm on ``field``; where a leg
+    crosses the edge of ``sheet`` (a polygon, optional) a vertex is put exactly on
+    the leg there, so clipping to the sheet cuts no chord."""
     if not (0 < chord <= 0.5):
         raise PatternError(f"chord={chord!r} must be in (0, 0.5]")
     span = float(np.max(np.ptp(stations, axis=0)))
@@ -139,6 +158,15 @@ def snap_on_field(curve: np.ndarray, stations: np.ndarray, *, field: DirectorFie
                                f"half a tooth ({0.5 * tooth:g} mm): no compatible zig-zag is "
                                "defined there; move the curve or use a smaller tooth")
 
+    cuts = None
+    if sheet is not None:
+        edge = sheet.boundary
+
+        def cuts(xy):
+            xy = np.asarray(xy, float).reshape(-1, 2)
+            d = shapely.distance(shapely.points(xy), edge)
+            return np.where(shapely.contains_xy(sheet, xy[:, 0], xy[:, 1]), d, -d)
+
     def step(xy):
         return np.maximum(chord * np.minimum(field.distance_to_defect(xy), 10 * span), 1e-6 * span)
 
@@ -152,7 +180,7 @@ def snap_on_field(curve: np.ndarray, stations: np.ndarray, *, field: DirectorFie
         if math.hypot(*(t - p)) == 0:
             continue
         for leg in _tooth(field, material, p, t, core, min_leg, k == last):
-            poly = leg.polyline(step)
+            poly = leg.polyline(step, cuts=cuts)
             start_t = tangent(field, material, leg.points[0], leg.family, poly[1] - poly[0])[0]
             if prev_end_tangent is None:
                 first_start_tangent = start_t

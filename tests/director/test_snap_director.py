@@ -67,3 +67,16 @@ def test_cli_snap_director_to_files_that_pass_check(tmp_path):
         assert r.exit_code == 0 and "director azimuthal" in r.output, r.output
     r = runner.invoke(cli, ["snap", "--director", "spiral:x", "--points", points])
     assert r.exit_code == 2 and "spiral:x" in r.output
+
+
+def test_open_cut_is_compatible_where_the_sheet_clips_it():
+    # a cut across a sheet off the defect: the legs that leave the sheet get a vertex on
+    # the traced curve at the edge, so clipping leaves no chord piece (those would be
+    # off by half the chord's turn)
+    lay = snap(np.array([[6.0, -4.5], [6.0, 4.5]]), lam_par=0.8, tooth=2.0, director="azimuthal",
+               sheet_bounds=(2, -4, 10, 4), lit_side="right")
+    result = check_layout(lay)
+    assert result.success and result.max_angle_error_deg < 0.02
+    assert lay.predictions["max_deviation_mm"] < 0.4 * 2.0  # straddles the cut
+    signs = [t.sign for t in sorted(lay.tips, key=lambda t: t.y_mm)]
+    assert len(signs) >= 5 and all(a != b for a, b in zip(signs, signs[1:]))

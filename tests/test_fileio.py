@@ -217,3 +217,17 @@ def test_outputs_are_summed_against_the_free_space_before_the_first_write(tmp_pa
         require_output_space([(tmp_path / "a.png", part),
                               (other / "b.json", min(part, shutil.disk_usage(other).free // 2))])
     assert list(tmp_path.iterdir()) == []
+
+
+def test_frames_never_writes_over_one_of_its_inputs(tmp_path):
+    from PIL import Image
+
+    (tmp_path / "fr").mkdir()
+    Image.new("L", (912, 1140), 200).save(tmp_path / "fr" / "preview.png")
+    before = _sha(tmp_path / "fr" / "preview.png")
+    template = Path(__file__).resolve().parents[1] / "templates" / "cone.toml"
+    res = _run(["frames", str(template), "--device", "lcr4500", "--exposure", "1", "--out", "fr",
+                "--flat", "fr/preview.png", "--preview", "--force"], tmp_path)
+    assert res.exit_code == 2 and "is the input file fr/preview.png" in res.stderr
+    assert _sha(tmp_path / "fr" / "preview.png") == before
+    assert sorted(p.name for p in (tmp_path / "fr").iterdir()) == ["preview.png"]

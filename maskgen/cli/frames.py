@@ -13,7 +13,7 @@ from maskgen.disk.calibrated import DISK_KEYS
 from maskgen.cli.options import FiniteRange
 from maskgen.cli.rerun import PreviousFrames, previous_frames, remove_frames
 from maskgen.errors import FileFormatError, TemplateError
-from maskgen.fileio import atomic_write, check_writable, require_output_space
+from maskgen.fileio import atomic_write, check_writable, plan_outputs, require_output_space
 
 STEP_OPTIONS = {"exposure_s": "--exposure", "dose_mj_cm2": "--dose", "intensity_mw_cm2": "--intensity",
                 "offset": "--offset", "rotation_deg": "--rotation", "reset_s": "--reset",
@@ -271,11 +271,12 @@ Examples:
 @click.option("--mode", type=click.Choice(["bitplanes", "grey", "dither"]), default=None,
               help="Bit-planes (binary-weighted exposures), grey patterns, or dithered 1-bit. "
                    "[default: bitplanes for DMDs, grey for video projectors]")
-@click.option("--bits", type=int, default=None, help="Bits per level. [default: the device's deepest]")
+@click.option("--bits", type=int, default=None,
+              help="Bits per level. [range: 1-8, those the device takes] [default: the device's deepest]")
 @click.option("--dither", type=click.Choice(["none", "ordered", "diffusion"]), default=None,
               help="Quantisation: nearest level, Bayer 8x8, or Floyd-Steinberg (1 bit).")
 @click.option("--supersample", type=int, default=None,
-              help="Points per mirror side averaged for grey-scale designs. [default: 3]")
+              help="Points per mirror side averaged for grey-scale designs. [range: 1-8] [default: 3]")
 @click.option("--led", default=None, help="Exposure light source, recorded in the manifest. [default: uv]")
 @click.option("--exposure", "exposure_s", type=FiniteRange(0.0, MAX_STEP_S, min_open=True), default=None,
               help="Exposure time, s (one design).")
@@ -337,6 +338,10 @@ def frames(source, device, geometry, calibration, flat, flat_smooth, mode, bits,
         check_writable(Path(html), force)
     if not force and out.is_dir() and any(out.glob("frame_*.png")):
         raise click.UsageError(f"{out} already holds frame_*.png files; pass --force or use a new --out")
+    # no output may be an input (a --photo or --flat inside --out, say), even with --force
+    plan_outputs([("--out", manifest_path), ("--preview", preview_path if preview else None),
+                  ("--html", html)], force=True,
+                 inputs=[source, geometry, flat, photo, calibration, device])
     previous = previous_frames(out) if force else PreviousFrames()  # read before anything is written
     loaded = [load_design(s.design, dict(s.set)) for s in spec.steps]
     design_cal = next((c for _, c in loaded if c is not None), None)

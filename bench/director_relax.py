@@ -5,7 +5,11 @@ thicknesses: the stored stretching energy (the compatible design must store far 
 and lose it faster as t halves: the bi-strip test of docs/physics.md §5), and
 Gauss-Bonnet about the centre -- the angle defects of the relaxed surface within a
 circle of radius rho, averaged over rho in [core, 0.8 R] (a disk with a soft edge) --
-against ``2 pi F (1 - lam_par/lam_perp)``.  Also the snapped azimuthal boundary.
+against ``2 pi F (1 - lam_par/lam_perp)``.  Then a boundary snapped on an azimuthal
+director (a cut at x = 6 mm across a sheet off the defect, lit on its right; the
+bi-strip of docs/physics.md §3.5 on a curved director) against the straight cut: the
+stretch again, and Gauss-Bonnet in a disk about each junction (0.4 x the closest
+junction spacing) against its +-Omega/2.
 
     python bench/director_relax.py            # prints a table (CPU and wall seconds)
 """
@@ -16,7 +20,11 @@ import sys
 import time
 
 import numpy as np
+from shapely.geometry import box
 
+from maskgen.director import parse_director
+from maskgen.layout import Layout
+from maskgen.patterns.snap import snap
 from maskgen.patterns.spiral import spiral
 from maskgen.relax.measure import angle_defects, total_curvature_near
 from maskgen.scenes import layout_scene, run_preview
@@ -43,6 +51,34 @@ def run(edges: str, thickness: float, *, arms=3, radius=5.0, element=0.5, lam_pa
             "cpu_s": time.process_time() - cpu, "wall_s": time.time() - wall}
 
 
+def run_cut(kind: str, thickness: float, *, element=0.4, tooth=2.0, lam_par=0.8):
+    """The snapped (compatible) or straight cut at x = 6 mm on the azimuthal director."""
+    cpu, wall = time.process_time(), time.time()
+    bounds = (2.0, -4.0, 10.0, 4.0)
+    snapped = snap(np.array([[6.0, -4.5], [6.0, 4.5]]), lam_par=lam_par, tooth=tooth,
+                   director="azimuthal", sheet_bounds=bounds, lit_side="right")
+    lay = snapped if kind == "snapped" else Layout(
+        name="cut", sheet=box(*bounds), lit=box(6.0, -4.0, 10.0, 4.0), material=snapped.material,
+        director=parse_director("azimuthal"), compatible=False)
+    sc = layout_scene(lay, thickness=thickness, element_size=element)
+    pv = run_preview(sc, max_iter=400)
+    out = {"kind": kind, "t_mm": thickness, "success": pv.result.success, "nit": pv.result.nit,
+           "vertices": sc.mesh.n_vertices, "stretch": pv.stretch_energy, "junction_err_deg": math.nan}
+    if kind == "snapped":
+        tips = np.array([[t.x_mm, t.y_mm] for t in lay.tips])
+        gap = np.hypot(*(tips[:, None] - tips[None]).transpose(2, 0, 1))
+        np.fill_diagonal(gap, np.inf)
+        d, _ = angle_defects(pv.result.x, sc.mesh.faces)
+        measured = np.array([total_curvature_near(pv.result.x, sc.mesh, p, 0.4 * gap.min(), d)
+                             for p in tips])
+        predicted = np.array([t.angle_rad for t in lay.tips])
+        out["junction_err_deg"] = float(np.degrees(np.abs(measured - predicted)).max())
+        out["junctions"] = len(tips)
+        out["deviation_mm"] = lay.predictions["max_deviation_mm"]
+    out["cpu_s"], out["wall_s"] = time.process_time() - cpu, time.time() - wall
+    return out
+
+
 def main() -> None:
     print("edges   t_mm  ok  nit  vertices  stretch     GB(centre) deg  predicted deg  cpu s  wall s")
     for edges in ("spiral", "radial"):
@@ -51,6 +87,13 @@ def main() -> None:
             print(f"{r['edges']:7s} {r['t_mm']:.2f}  {str(r['success'])[0]}  {r['nit']:4d}  {r['vertices']:8d}  "
                   f"{r['stretch']:.4e}  {r['gb_deg']:14.2f}  {r['pred_deg']:13.2f}  {r['cpu_s']:5.1f}  "
                   f"{r['wall_s']:6.1f}", flush=True)
+    print("\ncut      t_mm  ok  nit  vertices  stretch     max |GB - pred| at junctions deg  cpu s  wall s")
+    for kind in ("snapped", "straight"):
+        for t in (0.08, 0.04):
+            r = run_cut(kind, t)
+            print(f"{r['kind']:8s} {r['t_mm']:.2f}  {str(r['success'])[0]}  {r['nit']:4d}  {r['vertices']:8d}  "
+                  f"{r['stretch']:.4e}  {r['junction_err_deg']:32.2f}  {r['cpu_s']:5.1f}  {r['wall_s']:6.1f}",
+                  flush=True)
 
 
 if __name__ == "__main__":

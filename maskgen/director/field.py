@@ -368,12 +368,23 @@ def read_grid_csv(path: str | Path) -> Grid:
 def read_grid_image(path: str | Path, dpi: float, center_mm=(0.0, 0.0)) -> Grid:
     """A 16-bit grey image: ``angle_deg = 180 * value / 65535``, pixel pitch 25.4/dpi mm,
     the image centred on ``center_mm``, y up (the top row is the largest y)."""
-    from maskgen.projector.images import read_image
+    from PIL import Image
 
     if not (isinstance(dpi, (int, float)) and math.isfinite(dpi) and 1 <= dpi <= 1e6):
         raise FileFormatError(f"dpi={dpi!r} must be a resolution in [1, 1e6] dots per inch")
     path = Path(path)
-    img = read_image(path, "director image")
+    if not path.exists():
+        raise FileFormatError(f"director image {path}: no such file")
+    try:
+        with Image.open(path) as image:
+            image.load()
+            mode = image.mode
+            img = np.asarray(image, dtype=np.float64)
+    except (OSError, ValueError) as exc:
+        raise FileFormatError(f"director image {path}: not a readable image ({exc})") from None
+    if mode not in ("I;16", "I;16B", "I;16L", "I"):
+        raise FileFormatError(f"{path}: a director image must be 16-bit grey (angle = 180 deg x "
+                              f"value / 65535); got PIL mode {mode!r}")
     if img.ndim != 2:
         raise FileFormatError(f"{path}: a director image must be one grey channel (16-bit); "
                               f"got shape {img.shape}")

@@ -108,3 +108,10 @@ def test_uniform_angle_round_trip():
     assert f.spec() == "uniform:30"
     assert parse_director(f.spec()) == f
     assert isinstance(f, DirectorField)
+
+
+def test_an_8_bit_image_is_refused(tmp_path):
+    path = tmp_path / "eight.png"
+    Image.fromarray(np.zeros((3, 3), dtype=np.uint8)).save(path)
+    with pytest.raises(FileFormatError, match="16-bit"):
+        parse_director(str(path), dpi=100)

@@ -85,3 +85,17 @@ def test_gauss_bonnet_about_the_centre_matches_the_prediction(relaxed_spirals):
     rhos = np.linspace(lay.params["core_mm"], 0.8 * lay.params["radius_mm"], 25)
     measured = np.mean([total_curvature_near(pv.result.x, sc.mesh, (0, 0), r, defect) for r in rhos])
     assert measured == pytest.approx(lay.predictions["centre_curvature_rad"], rel=0.05)
+
+
+def test_cli_relax_director_errors_are_one_line(tmp_path):
+    from click.testing import CliRunner
+
+    from maskgen.cli.main import cli
+
+    runner = CliRunner()
+    r = runner.invoke(cli, ["relax", "--director", "spiral:q", "--out", str(tmp_path / "a.ply"),
+                            "cone", "--size", "6"])
+    assert r.exit_code == 2 and "spiral:q" in r.output and "Traceback" not in r.output
+    r = runner.invoke(cli, ["relax", "--director", "radial", "--out", str(tmp_path / "b.ply"),
+                            "disk", "cone", "--radius", "5", "--lambda", "0.9"])
+    assert r.exit_code == 2 and "azimuthal by construction" in r.output, r.output

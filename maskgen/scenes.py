@@ -115,9 +115,14 @@ def layout_scene(layout: Layout, *, thickness: float, element_size: float,
         x0, y0, x1, y1 = layout.sheet.bounds
         length = 0.5 * min(x1 - x0, y1 - y0)
     t = _check_thickness(thickness, length)
-    source = layout
+    source, metric_of = layout, onoff_metric
+    if layout.director is not None:  # a patterned director: docs/director.md §5
+        from maskgen.patterns.director_scene import scene_layout
+        from maskgen.relax.metric import director_onoff_metric as metric_of
+
+        layout = scene_layout(layout, element_size)
     mesh = mesh_layout(layout, size=element_size)
-    metric = onoff_metric(mesh, layout, t)
+    metric = metric_of(mesh, layout, t)
     start = None
     start_label = None
     if pattern is not None and pattern.isometry is not None:

@@ -5,12 +5,16 @@
 A library scene is a template of ``templates/`` (the straight bi-strip is
 ``bistrip.toml`` with ``join = "straight"``), relaxed as ``maskgen relax TEMPLATE
 --quality Q`` does (:func:`maskgen.scenes.relax_scene`: meshing, the start, the
-relaxation, the measurements and, for disks, the Richardson estimate's coarse solve).
-Per scene and quality: vertices, the start, Newton iterations and factorisations of the
-final relaxation, wall and CPU seconds of the whole call, final energy, converged.
+relaxation, the measurements and the error estimate's coarse solve).  Per scene and
+quality: vertices, the start, Newton iterations and factorisations of the final
+relaxation, wall and CPU seconds of the whole call, CPU seconds of building the scene
+with its start (a coarse start's relaxation included), the final relaxation's own wall
+seconds, final energy, converged.
 Issue 11's targets: normal <= 3 s, fine <= 15 s.  A row is appended to
 bench/RESULTS.md as each run ends; a fine run is skipped when the scene's normal run
-took more than ``FINE_SKIP_S`` CPU seconds (it would take minutes).
+took more than ``FINE_SKIP_S`` CPU seconds (it would take minutes).  Rows are printed as
+each run ends and the section is appended to bench/RESULTS.md in one write at the end
+(other benches append rows to the same file while this one runs).
 """
 from __future__ import annotations
 
@@ -53,23 +57,36 @@ def source(name: str):
 
 
 def run(name: str, quality: str) -> dict:
-    from maskgen.scenes import relax_scene
+    """One scene as :func:`maskgen.scenes.relax_scene` runs it (settings, scene, run_scene),
+    timed whole and by part: the scene with its start, and the final relaxation."""
+    from maskgen.scenes import build_scene, relax_settings, run_scene
 
     src = source(name)
     wall0, cpu0 = time.perf_counter(), time.process_time()
-    shape = relax_scene(src, quality=quality)
+    settings = relax_settings(src, quality=quality)
+    scene = build_scene(src, settings)
+    build_cpu = time.process_time() - cpu0
+    shape = run_scene(scene, settings, started=wall0)
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     res = shape.preview.result
     return {"scene": name, "quality": quality, "vertices": shape.scene.mesh.n_vertices,
             "start": shape.scene.start_name, "iterations": res.nit,
             "factorisations": res.factorisations, "wall": wall, "cpu": cpu,
+            "build_cpu": build_cpu, "relax_wall": res.wall_time_s,
             "energy": res.energy, "status": res.status.value}
+
+
+_SECTION: list[str] = []
 
 
 def _append(text: str) -> None:
     print(text, end="", flush=True)
+    _SECTION.append(text)
+
+
+def _write() -> None:
     with open(Path(__file__).with_name("RESULTS.md"), "a") as fh:
-        fh.write(text)
+        fh.write("".join(_SECTION))
 
 
 def main(argv: list[str]) -> None:
@@ -83,26 +100,31 @@ def main(argv: list[str]) -> None:
             f"{platform.python_version()})\nCommand: `python bench/relax_scenes.py "
             f"{' '.join(sys.argv[1:])}`. Each library scene (templates/) as `maskgen relax "
             "TEMPLATE --quality Q` runs it: wall and CPU s of the whole call (mesh, start, "
-            "relaxation, measurements, a disk's Richardson coarse solve); iterations and "
-            "factorisations of the final relaxation (a coarse start's own iterations are in "
-            f"its name). Targets: normal <= 3 s, fine <= 15 s. Load average at the start: "
+            "relaxation, measurements, the error estimate's coarse solve); build CPU s: the "
+            "scene with its start (a coarse start's relaxation included); relax wall s: the "
+            "final relaxation alone; iterations and factorisations of the final relaxation (a "
+            "coarse start's own iterations are in its name). Targets: normal <= 3 s, fine <= "
+            f"15 s. Load average at the start: "
             f"{load:.1f} (the machine is shared: CPU s is the steadier figure).\n\n"
             "| scene | quality | vertices | start | iterations | factorisations | wall s | "
-            "CPU s | energy mu mm^3 | status | target |\n|---|---|---|---|---|---|---|---|---|---|---|\n")
+            "CPU s | build CPU s | relax wall s | energy mu mm^3 | status | target |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n")
     for quality in qualities:
         for name in names:
             if quality == "fine" and "normal" in qualities and normal_cpu.get(name, 0) > FINE_SKIP_S:
                 _append(f"| {name} | fine | | skipped: normal took {normal_cpu[name]:.0f} CPU s | "
-                        "| | | | | | |\n")
+                        "| | | | | | | | |\n")
                 continue
             r = run(name, quality)
             if quality == "normal":
                 normal_cpu[name] = r["cpu"]
             ok = "met" if r["cpu"] <= TARGET_S[quality] and r["status"] == "converged" else "missed"
             _append(f"| {name} | {quality} | {r['vertices']} | {r['start']} | {r['iterations']} | "
-                    f"{r['factorisations']} | {r['wall']:.2f} | {r['cpu']:.2f} | {r['energy']:.10g} | "
+                    f"{r['factorisations']} | {r['wall']:.2f} | {r['cpu']:.2f} | {r['build_cpu']:.2f} | "
+                    f"{r['relax_wall']:.2f} | {r['energy']:.10g} | "
                     f"{r['status']} | {ok} (CPU) |\n")
     _append(f"\nLoad average at the end: {os.getloadavg()[0]:.1f}.\n")
+    _write()
 
 
 normal_cpu: dict[str, float] = {}

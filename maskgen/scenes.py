@@ -74,7 +74,7 @@ class Scene:
     design: Any = None
     predictions: dict = field(default_factory=dict)
     start: np.ndarray | None = None  # where the relaxation starts (default: the seed)
-    start_label: str | None = None    # what ``start`` is, in words (default: the seed, smoothed)
+    start_label: str | None = None    # how ``start`` came from the seed, in words (default: "smoothed")
     # the target metric on mesh.coarse (the mesh the preview's subdivides), for the
     # Richardson estimate of the discretisation error (maskgen.relax.estimate)
     coarse_metric: MetricField | None = None
@@ -83,7 +83,7 @@ class Scene:
     def start_name(self) -> str:
         if self.start is None:
             return self.seed_name
-        return self.start_label or f"{self.seed_name}, smoothed"
+        return f"{self.seed_name}, {self.start_label or 'smoothed'}"
 
 
 def _check_thickness(t: float, length: float) -> float:
@@ -95,7 +95,9 @@ def _check_thickness(t: float, length: float) -> float:
 
 #: A layout scene with no smooth isometry starts from its relaxation on a mesh this many
 #: times coarser (:mod:`maskgen.relax.seeds_coarse`), down to elements of ``COARSEST * L``;
-#: that relaxation stops at ``COARSE_TOL`` (it only has to find the global shape).
+#: that relaxation stops at ``COARSE_TOL`` (it only has to find the global shape).  Not
+#: for a scene with a smooth isometry: a cone at fine quality took 25 iterations from its
+#: normal-quality relaxation against 16 from the circular cone (bench/RESULTS.md).
 COARSE_FACTOR, COARSEST, COARSE_TOL, COARSE_MAX_ITER = 2.0, 0.25, 1e-5, 300
 
 
@@ -107,7 +109,8 @@ def layout_scene(layout: Layout, *, thickness: float, element_size: float,
     The relaxation starts from the smooth isometry where one is known (cone, anti-cone:
     :func:`maskgen.isometry.smooth_isometry`), else, with ``coarse_start``, from the
     same scene relaxed on a mesh :data:`COARSE_FACTOR` times coarser (itself started the
-    same way) and interpolated, else from the seed."""
+    same way, down to elements of :data:`COARSEST` ``* L``) and interpolated, else from
+    the seed."""
     pattern = find_pattern(layout.name)
     if pattern is not None:
         length = pattern.length(layout)
@@ -123,23 +126,24 @@ def layout_scene(layout: Layout, *, thickness: float, element_size: float,
         layout = scene_layout(layout, element_size)
     mesh = mesh_layout(layout, size=element_size)
     metric = metric_of(mesh, layout, t)
-    start = None
-    start_label = None
+    start = start_label = None
+    smooth = pattern is not None and pattern.isometry is not None and pattern.smooth_start
     if pattern is not None and pattern.isometry is not None:
         seed, name = pattern.isometry(layout, mesh.points), pattern.seed_name
-        if pattern.smooth_start:
-            start, start_label = smooth_isometry(layout, mesh.points, core=t)
     else:
         seed, name = np.column_stack([mesh.points, np.zeros(len(mesh.points))]), "flat"
-    if start is None and coarse_start and COARSE_FACTOR * element_size <= COARSEST * length:
+    if smooth:
+        start, smooth_name = smooth_isometry(layout, mesh.points, core=t)
+        start_label = f"smoothed to the {smooth_name}"
+    elif coarse_start and COARSE_FACTOR * element_size <= COARSEST * length:
         # no smooth isometry: start from this layout relaxed on a mesh twice as coarse
         coarse = layout_scene(source, thickness=t, element_size=COARSE_FACTOR * element_size)
         relaxed = relax(ShellEnergy(coarse.mesh, coarse.metric),
                         coarse.seed if coarse.start is None else coarse.start,
                         tol=COARSE_TOL, max_iter=COARSE_MAX_ITER)
         start = interpolate(coarse.mesh, relaxed.x, mesh.points)
-        start_label = (f"{name} relaxed on a {coarse.mesh.n_vertices}-vertex mesh "
-                       f"({relaxed.nit} iterations), interpolated")
+        start_label = (f"relaxed first on a {coarse.mesh.n_vertices}-vertex mesh "
+                       f"({relaxed.nit} iterations) and interpolated")
     return Scene("onoff", mesh, metric, seed, name, length, t, layout=layout,
                  predictions=dict(layout.predictions), start=start, start_label=start_label)
 
@@ -471,7 +475,7 @@ class ShapePreview:
                 return (f"shell relaxation (stretch + bend) started from the {seed_text}, the mesh "
                         f"subdivided {self.refinements}x to reach the accuracy asked for")
             return (f"shell relaxation (stretch + bend) started from the {seed_text}"
-                    + (", smoothed" if sc.start is not None else ""))
+                    + (f", {sc.start_label or 'smoothed'}" if sc.start is not None else ""))
         return (f"exact {sc.seed_name}" if "isometry" in sc.seed_name
                 else f"exact isometry ({sc.seed_name})") + ", no relaxation"
 

@@ -10,6 +10,7 @@ cone     azimuthal disk, cone target of half-angle alpha, from uniform 0.95: the
 bump     monodomain 20 mm square, Gaussian bump of height 10 % of its width
          (width = +-2 sigma = 10 mm, height 1 mm): RMS gap / height.
 dimples  monodomain 20 mm square, 2 x 2 dimples, pitch 10 mm, depth 1 mm.
+bump_azimuthal  the same bump on an azimuthal disk (a surface of revolution).
 timing   the bump at the CLI's normal settings: wall and CPU time per design
          evaluation (relaxation + adjoint) against one relaxation from scratch of
          the final design at the same mesh.
@@ -147,6 +148,23 @@ def case_bump() -> list[str]:
                                             (1.25, 0.2, 2.5, 0.0, (0.7, 1.0))])
 
 
+def case_bump_azimuthal() -> list[str]:
+    """The same bump on a disk of diameter 20 mm with the azimuthal director (radial nodes):
+    a surface of revolution, which eqs 6-7 say one lam_par(R) can make."""
+    target = bump(height=1.0, width=10.0)
+    rows = ["| sheet | director | mesh mm (vertices) | t mm | design | gap RMS / height | max / height "
+            "| lam used | status it / relax | wall s | CPU s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    mesh = make_mesh("disk", 20.0, 1.25)
+    space = design_space(mesh, phi=director_angle("azimuthal"), nu=NU, nodes="radial", resolution=1.0)
+    problem = DesignProblem(space, target, thickness=0.2)
+    result, cpu = _run(problem, np.full(space.n_params, 0.97), (0.4786, 1.0), 60)
+    rows.append(f"| disk 20 mm | azimuthal | 1.25 ({mesh.n_vertices}) | 0.2 | {space.n_params} radial | "
+                f"{100 * result.rms_rel:.2f} % | {100 * result.max_rel:.2f} % | "
+                f"[{result.lam_face.min():.3f}, {result.lam_face.max():.3f}] | {result.status} "
+                f"{result.nit} / {result.nfev} | {result.wall_time_s:.1f} | {cpu:.1f} |")
+    return rows
+
+
 def case_dimples() -> list[str]:
     target = dimples(nx=2, ny=2, pitch=10.0, depth=1.0)
     return MONO_HEAD + _monodomain(target, [(1.25, 0.2, 4.0, 0.0, (0.4786, 1.0)),
@@ -186,6 +204,7 @@ CASES = {"sphere": ("design_validation sphere-cap recovery (azimuthal disk)", ca
          "cone": ("design_validation cone recovery (azimuthal disk)", case_cone),
          "bump": ("design_validation monodomain bump", case_bump),
          "dimples": ("design_validation monodomain 2x2 dimples", case_dimples),
+         "bump_azimuthal": ("design_validation bump on an azimuthal disk", case_bump_azimuthal),
          "timing": ("design_validation time per design iteration", case_timing)}
 
 

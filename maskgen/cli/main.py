@@ -118,6 +118,7 @@ LAZY_COMMANDS = {name: (f"maskgen.cli.{name}", name) for name in
 
 
 def _lazy_list(self, ctx):
+    _register()
     return sorted(set(click.Group.list_commands(self, ctx)) | set(LAZY_COMMANDS))
 
 
@@ -129,6 +130,9 @@ def _lazy_get(self, ctx, name):
         module, attribute = LAZY_COMMANDS[name]
         command = getattr(importlib.import_module(module), attribute)
         self.add_command(command, name)
+    elif command is None:   # a pattern command: the registry is imported only now (~1 s)
+        _register()
+        command = click.Group.get_command(self, ctx, name)
     return command
 
 
@@ -137,13 +141,16 @@ MaskgenGroup.get_command = _lazy_get
 
 
 def _register() -> None:
+    """Add the pattern commands (once; ``maskgen relax`` and the other lazy commands
+    never import the pattern registry unless they need it)."""
+    if getattr(_register, "done", False):
+        return
+    _register.done = True
     from maskgen.cli import patterns
 
     for command in patterns.commands():
-        cli.add_command(command)
-
-
-_register()
+        if command.name not in cli.commands:
+            cli.add_command(command)
 
 
 def main() -> None:

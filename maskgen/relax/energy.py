@@ -39,7 +39,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from maskgen.errors import GeometryError
-from maskgen.relax import _bending, _hinge
+from maskgen.relax import _bending, _hinge, _psd
 from maskgen.relax._bending import BendingModel
 from maskgen.relax.terms import TermSpec, register_term, term_specs
 from maskgen.relax.types import Mesh, MetricField
@@ -56,8 +56,10 @@ class HessianProjection(enum.Enum):
     """How element Hessian blocks are treated before assembly.
 
     ``NONE`` keeps the exact Hessian (indefinite away from a minimum); ``CLAMP``
-    projects each face block (stretch + bend, 18 x 18) to positive semi-definite by
-    clamping its negative eigenvalues to zero.
+    makes each element block positive semi-definite by clamping its negative
+    eigenvalues to zero (``_psd.py``): the stretching block (9 x 9) of each compressed
+    face (the others are PSD already) and each hinge's ``tau d2 theta`` (12 x 12); the
+    bending ``J^T K J`` blocks are PSD by construction.
     """
 
     NONE = "none"
@@ -115,20 +117,20 @@ def _sym_inv(m: np.ndarray) -> np.ndarray:
     return inv
 
 
-def _clamp(blocks: np.ndarray) -> np.ndarray:
-    """Project symmetric blocks ``(B, n, n)`` to PSD by clamping eigenvalues at 0."""
-    w, v = np.linalg.eigh(blocks)
-    return np.matmul(v * np.maximum(w, 0.0)[:, None, :], v.transpose(0, 2, 1))
-
-
 def _stretch_terms(xf: np.ndarray, g: np.ndarray, k: np.ndarray, alpha: float,
-                   beta: float, order: int):
+                   beta: float, order: int, project: bool = False):
     """Stretching energy per face, gradient (F, 3, 3), Hessian (F, 3, 3, 3, 3).
 
     ``xf (F, 3, 3)`` deformed face vertices mm, ``g = abar_e^-1 (F, 2, 2)`` in the
     reference edge basis, ``k = A t / 8 (F,)``.  With ``F = [x1 - x0, x2 - x0]``,
     ``a = F^T F`` and ``M = g a - I``: ``dW/dF = F S``, ``S = 4k (alpha tr M g +
     2 beta (g a g - g))``.
+
+    ``project`` makes each Hessian block PSD (``_psd.clamp``).  Its second
+    variation is ``<dF S, dF> + (c/2) [alpha tr(g da)^2 + 2 beta tr(g da g da)]`` with
+    ``da = dF^T F + F^T dF``; the bracket is >= 0 for ``beta > 0, alpha + beta > 0``
+    (``tr X^2 >= (tr X)^2 / 2``), so a face whose stress ``S`` is PSD (no compression)
+    has a PSD block already and is left as it is.
     """
     fm = np.einsum("fik,ia->fka", xf, _D)                                   # (F, 3, 2)
     a = np.matmul(fm.transpose(0, 2, 1), fm)
@@ -154,7 +156,13 @@ def _stretch_terms(xf: np.ndarray, g: np.ndarray, k: np.ndarray, alpha: float,
               + 2 * beta * (fg[:, None, :, :, None] * fg[:, :, None, None, :]
                             + g[:, None, None] * fgf[:, :, :, None, None])))
     hv = np.matmul(np.matmul(_D, hf), _D.T)                                  # (F, k, l, i, j)
-    return energy, grad, hv.transpose(0, 3, 1, 4, 2)
+    hv = hv.transpose(0, 3, 1, 4, 2)
+    if project:
+        s_tr = stress[:, 0, 0] + stress[:, 1, 1]
+        s_det = stress[:, 0, 0] * stress[:, 1, 1] - stress[:, 0, 1] * stress[:, 1, 0]
+        compressed = (s_tr < 0) | (s_det < 0)
+        hv = _psd.clamp(hv.reshape(-1, 9, 9), compressed).reshape(hv.shape)
+    return energy, grad, hv
 
 
 class ShellEnergy:
@@ -381,7 +389,8 @@ class StretchTerm:
     def evaluate(self, x: np.ndarray, order: int, projection):
         shell = self.shell
         faces, nv = shell.mesh.faces, shell.mesh.n_vertices
-        e, g, h = _stretch_terms(x[faces], self.g, self.k, shell.alpha, shell.beta, order)
+        e, g, h = _stretch_terms(x[faces], self.g, self.k, shell.alpha, shell.beta, order,
+                                 project=projection is HessianProjection.CLAMP)
         if order == 0:
             return e, None, None
         grad = np.zeros((nv, 3))
@@ -390,8 +399,6 @@ class StretchTerm:
         if order == 1:
             return e, grad, None
         h = h.reshape(shell.mesh.n_faces, 9, 9)
-        if projection is HessianProjection.CLAMP:
-            h = _clamp(h)
         return e, grad, [(self.map, h.ravel())]
 
 
@@ -440,7 +447,7 @@ class BendTerm:
             return e, grad, []
         h_hinge = (tau[:, None, None, None, None] * h_theta).reshape(-1, 12, 12)
         if projection is HessianProjection.CLAMP:
-            h_hinge = _clamp(h_hinge)
+            h_hinge = _psd.clamp(h_hinge)
         jac = np.zeros((nf, 3, 6, 3))                                        # d theta_i / d x_s
         hinge = np.maximum(topo.face_hinge, 0)
         rows = np.arange(nf)[:, None]

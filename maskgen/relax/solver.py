@@ -1,7 +1,8 @@
 """Newton relaxation of a :class:`~maskgen.relax.energy.ShellEnergy` to a minimum.
 
-Each iteration solves ``H p = -g`` on the free degrees of freedom (SuperLU, whose
-last factorisation then preconditions CG for the next steps, see ``_linear.py``),
+Each iteration solves ``H p = -g`` on the free degrees of freedom (a float32 SuperLU
+factorisation in nested-dissection order preconditioning float64 CG, kept to
+precondition the next steps too, see ``_linear.py``),
 then backtracks along ``p`` (Armijo).  ``H`` is, by policy:
 
 - the Hessian with every element block projected to positive semi-definite
@@ -189,7 +190,24 @@ def relax(energy: ShellEnergy, x0: np.ndarray, *, tol: float = 1e-8, max_iter: i
     GeometryError
         ``x0`` of the wrong shape or non-finite, or a start whose energy is not
         finite (a degenerate deformed triangle).
+
+    Notes
+    -----
+    BLAS runs on one thread meanwhile: the work is sparse triangular solves, small
+    dense eigenproblems and vector products, which OpenBLAS's threads do not speed up,
+    and on a shared machine their spin-waiting doubled the CPU time (4k vertices:
+    6.3 -> 3.0 CPU s, bench/RESULTS.md "relax_scale").
     """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _relax(energy, x0, tol=tol, max_iter=max_iter, callback=callback, seed=seed,
+                      perturb=perturb, policy=policy, switch_ratio=switch_ratio, ftol=ftol,
+                      max_backtracks=max_backtracks, reuse_factorisation=reuse_factorisation)
+
+
+def _relax(energy, x0, *, tol, max_iter, callback, seed, perturb, policy, switch_ratio, ftol,
+           max_backtracks, reuse_factorisation) -> RelaxResult:
     t_start = time.perf_counter()
     points = energy.mesh.points
     x = np.array(x0, dtype=np.float64, copy=True)
@@ -213,7 +231,7 @@ def relax(energy: ShellEnergy, x0: np.ndarray, *, tol: float = 1e-8, max_iter: i
     pinned = pinned_dofs(x, points)
     free = np.ones(n, bool)
     free[pinned] = False
-    linear = NewtonLinearSolver(n, pinned, reuse=reuse_factorisation)
+    linear = NewtonLinearSolver(n, pinned, points=points, reuse=reuse_factorisation)
     force = energy.force_scale
 
     def gnorm(g):

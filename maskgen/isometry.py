@@ -17,6 +17,11 @@ Smooth cones (:func:`smooth_isometry`, the relaxer's start for a cone or anti-co
 the same metric is also exactly the cone ``X = rho c(alpha)`` over a closed curve on
 the unit sphere, a circle for a deficit and a two-lobed e-cone for a surplus, whose
 folds are spread over hundreds of tiny creases instead of four (maskgen/relax/seeds.py).
+
+Zig-zag bi-strip (:func:`pleated_bistrip_shape`): the dark half flat, the lit half
+pleated along the lines through the join's vertices and tilted by ``arccos lam``; exact,
+but far from the nearly flat shape a sheet takes (a worse start than the bi-strip's
+coarse start, bench/RESULTS.md relax_scenes), so the pattern does not register it.
 """
 from __future__ import annotations
 
@@ -146,3 +151,45 @@ def smooth_isometry(layout: Layout, xy: np.ndarray, *, core: float | None = None
     x = smooth_cone_shape(layout, xy, core=core)
     _, _, total = developed_polar(np.zeros((1, 2)), *_cone_sectors(layout, layout.name == "anticone"))
     return x, ("circular cone isometry" if total <= 2 * np.pi else "e-cone isometry")
+
+
+def pleated_bistrip_shape(layout: Layout, xy: np.ndarray) -> np.ndarray:
+    """An exact isometry of a zig-zag bi-strip: the dark half flat, the lit half pleated.
+
+    Cut the strip along the lines ``y = y_k`` through the join's vertices ``v_k``.  The
+    dark half stays in the plane; in each strip the lit piece maps by a rigid motion
+    after the contraction, ``X = v_k + lam (x - x_k) l + lam_perp (y - y_k) m_k``, with
+    every lit ray along ``l = (lam, 0, sqrt(1 - lam^2))`` (tilted by ``arccos lam``) and
+    ``m_k = (dv_k - lam dx_k l) / (lam_perp dy_k)`` for the join segment
+    ``dv_k = (dx_k, dy_k, 0)``.  ``m_k`` is a unit vector normal to ``l`` exactly because
+    the segment is compatible (``dx_k / dy_k = +-1 / gamma``, paper eq. 1), so the lit
+    pieces meet the dark half along the join and each other along the cuts: a
+    one-parameter family of such isometries exists (the dark half pleated too); this is
+    its member with the dark half flat.  The straight (incompatible) join has none.
+    """
+    from maskgen.patterns.bistrip import zigzag_join
+
+    p = layout.params
+    if layout.name != "bistrip" or p.get("join") != "zigzag":
+        raise PatternError(f"pleated_bistrip_shape takes a zig-zag bistrip, not {layout.name!r} "
+                           f"with join {p.get('join')!r}")
+    m = layout.material
+    xy = np.asarray(xy, float).reshape(-1, 2)
+    sign = 1.0 if p["lit_side"] == "right" else -1.0
+    x, y = sign * xy[:, 0], xy[:, 1]
+    join = zigzag_join(p["height_mm"], p["pitch_mm"], m.gamma) * [sign, 1.0]
+    k = np.clip(np.searchsorted(join[:, 1], y, side="right") - 1, 0, len(join) - 2)
+    v, dv = join[k], join[k + 1] - join[k]
+    # lit where the point is beyond the join segment of its strip (on the lit side)
+    f = (y - v[:, 1]) / dv[:, 1]
+    lit = x > v[:, 0] + f * dv[:, 0]
+    lam, lam_perp = m.lam_par, m.lam_perp
+    ray = np.array([lam, 0.0, math.sqrt(max(0.0, 1 - lam ** 2))])
+    dv3 = np.column_stack([dv, np.zeros(len(dv))])
+    mk = (dv3 - lam * dv[:, :1] * ray) / (lam_perp * dv[:, 1:2])
+    v3 = np.column_stack([v, np.zeros(len(v))])
+    out = np.where(lit[:, None],
+                   v3 + lam * (x - v[:, 0])[:, None] * ray + lam_perp * (y - v[:, 1])[:, None] * mk,
+                   np.column_stack([x, y, np.zeros(len(x))]))
+    out[:, 0] *= sign
+    return out

@@ -116,3 +116,27 @@ def test_coarse_start_reaches_the_flat_starts_energy():
     assert flat.success and coarse.success
     assert coarse.energy <= flat.energy * (1 + 1e-6)
     assert coarse.nit < flat.nit
+
+
+@pytest.mark.parametrize("side,teeth,pitch", [("right", 4, None), ("left", None, 3.0)])
+def test_pleated_bistrip_is_an_exact_isometry_piece_by_piece(side, teeth, pitch):
+    """Pairs of points in one piece (a strip between two join vertices, lit or dark):
+    3D distance = target-metric distance (the lit polygon decides the metric)."""
+    from maskgen.isometry import pleated_bistrip_shape
+    from maskgen.patterns.bistrip import zigzag_join
+
+    lay = bistrip(lam_par=0.8, width=20, height=10, teeth=teeth, pitch=pitch, lit_side=side)
+    rng = np.random.default_rng(2)
+    p = rng.uniform([-9.9, -4.99], [9.9, 4.99], (5000, 2))
+    q = p + rng.normal(0, 0.01, p.shape)
+    ys = zigzag_join(10, lay.params["pitch_mm"], lay.material.gamma)[:, 1]
+    lit_p = shapely.contains_xy(lay.lit, p[:, 0], p[:, 1])
+    same = ((np.searchsorted(ys, p[:, 1]) == np.searchsorted(ys, q[:, 1]))
+            & (lit_p == shapely.contains_xy(lay.lit, q[:, 0], q[:, 1])) & (np.abs(q[:, 1]) < 5))
+    assert same.sum() > 4000
+    p, q, lit = p[same], q[same], lit_p[same]
+    a = np.where(lit[:, None], [lay.material.lam_par, lay.material.lam_perp], 1.0)
+    got = np.linalg.norm(pleated_bistrip_shape(lay, q) - pleated_bistrip_shape(lay, p), axis=1)
+    np.testing.assert_allclose(got, np.linalg.norm(a * (q - p), axis=1), rtol=1e-10)
+    x = pleated_bistrip_shape(lay, p)
+    assert np.all(x[~lit, 2] == 0) and np.ptp(x[lit, 2]) > 1   # dark flat, lit tilted up

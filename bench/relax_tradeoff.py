@@ -6,15 +6,16 @@
                                              time, peak traced memory, the shape error
                                              against the design/isometry and the
                                              relaxer's own Richardson estimate;
-``python bench/relax_tradeoff.py accuracy``   the sphere cap of issue 11 on nested meshes,
-                                             per-face (centroid) against edge-length
-                                             (Regge) metric: distance from the designed
-                                             sphere in the thin limit and the
-                                             discretisation error at t/R = 0.02, with the
-                                             observed order polyfit(log h, log err);
+``python bench/relax_tradeoff.py accuracy``   the four disk targets on nested meshes:
+                                             distance from the design in the thin limit
+                                             and the discretisation error at t/L = 0.02
+                                             (T_REL=... for others), with the observed
+                                             order polyfit(log h, log err);
 ``python bench/relax_tradeoff.py thickness``  t -> 0 at a fixed mesh (discretisation or
                                              physics?);
-``python bench/relax_tradeoff.py big``        one ~20k-vertex sphere cap.
+``python bench/relax_tradeoff.py big``        one ~20k-vertex sphere cap;
+``python bench/relax_tradeoff.py valence``    the sphere cap from a mesh with and without
+                                             its valence-8 vertex.
 
 Each appends a dated section to bench/RESULTS.md.
 """
@@ -34,7 +35,8 @@ from maskgen import disk
 from maskgen.patterns import anticone, array, bistrip, cone
 from maskgen.relax import ShellEnergy, relax
 from maskgen.relax.estimate import rigid_align, shape_error
-from maskgen.relax.measure import meridian_distance
+from maskgen.relax.measure import boundary_vertices, meridian_distance
+from maskgen.relax._mesh_flip import even_valences
 from maskgen.relax.mesh import mesh_disk, subdivide
 from maskgen.relax.metric import azimuthal_metric
 from maskgen.scenes import PRESETS, Quality, disk_scene, layout_scene, measure, run_preview
@@ -153,7 +155,7 @@ def accuracy(levels: int = 4, max_vertices: int = 16000, only: tuple[str, ...] =
              thicknesses: tuple[float, ...] = (0.0025, 0.02)) -> None:
     """Discretisation error (distance from the finest nested solution at the same t) and
     the thin-limit distance from the design, per level, for the four disk targets."""
-    _append(_header("relax_tradeoff accuracy") + "Command: `python bench/relax_tradeoff.py accuracy "
+    rows = [_header("relax_tradeoff accuracy") + "Command: `python bench/relax_tradeoff.py accuracy "
             "[TARGET...]`. "
             "The four closed-form disk targets on nested meshes (the draft element L/8 subdivided: "
             "levels = draft, normal, fine, finer), t/L = 0.0025 (thin limit) and 0.02 (default), "
@@ -166,7 +168,7 @@ def accuracy(levels: int = 4, max_vertices: int = 16000, only: tuple[str, ...] =
             "log2(5) = 2.3 with four levels, an exact h as log2(3) = 1.6). Wall per level: "
             "relaxation only, on a shared, loaded machine.\n\n"
             "| target | t/L | vertices | design error % per level | discretisation error % | slope | "
-            "last | Newton iterations | wall s |\n|---|---|---|---|---|---|---|---|---|\n")
+            "last | Newton iterations | wall s |\n|---|---|---|---|---|---|---|---|---|\n"]
     for name, d in _disk_targets():
         if only and name not in only:
             continue
@@ -193,10 +195,50 @@ def accuracy(levels: int = 4, max_vertices: int = 16000, only: tuple[str, ...] =
             hs = [h0 / 2 ** k for k in range(len(disc))]
             slope = (f"{np.polyfit(np.log(hs), np.log(disc), 1)[0]:.2f}" if len(disc) > 1 else "")
             last = (f"{np.log(disc[-2] / disc[-1]) / np.log(2):.2f}" if len(disc) > 1 else "")
-            _append(f"| {name} | {t_rel} | {' / '.join(str(m.n_vertices) for m in meshes[:len(xs)])} | "
+            rows.append(f"| {name} | {t_rel} | {' / '.join(str(m.n_vertices) for m in meshes[:len(xs)])} | "
                         f"{' / '.join(f'{e:.3g}' for e in design_err)} | "
                         f"{' / '.join(f'{e:.3g}' for e in disc)} | {slope} | {last} | "
                         f"{' / '.join(map(str, its))} | {' / '.join(f'{w:.1f}' for w in wall)} |\n")
+            print(rows[-1], flush=True)
+    # one append at the end: rows appended as they finish interleave with other benches'
+    _append("".join(rows))
+
+
+def valence(levels: int = 3, t_rel: float = 0.1) -> None:
+    """The sphere cap on nested meshes from the raw Delaunay mesh and from the flipped one
+    (its valence-8 vertex removed): where the largest discretisation error sits."""
+    from maskgen.relax.mesh import disk_polygon, mesh_polygon
+
+    d = dict(_disk_targets())["sphere cap"]
+    h0 = d.radius / 8
+    raw = mesh_polygon(disk_polygon(d.radius, size=h0), size=h0, refine_points=[[0.0, 0.0]],
+                       refine_size=h0 / 3)
+    rows = []
+    for label, base in (("Delaunay", raw), ("flipped (mesh_disk)", even_valences(raw))):
+        meshes = [base]
+        for _ in range(levels - 1):
+            meshes.append(subdivide(meshes[-1], circles=(d.radius,)))
+        xs = []
+        for k, mesh in enumerate(meshes):
+            sc = disk_scene(d, thickness=t_rel * d.radius, element_size=h0 / 2 ** k, mesh=mesh)
+            xs.append(relax(ShellEnergy(mesh, sc.metric), sc.seed, tol=1e-10, max_iter=400).x)
+        n0 = base.n_vertices
+        rim = boundary_vertices(base.faces, n0)
+        faces_at = np.bincount(base.faces.ravel(), minlength=n0)
+        cells = []
+        for x in xs[:-1]:
+            dist = np.linalg.norm(rigid_align(x[:n0], xs[-1][:n0]) - xs[-1][:n0], axis=1)
+            k = int(np.argmax(np.where(rim, -1.0, dist)))
+            cells.append(f"{100 * dist.max() / d.radius:.3g} / {100 * dist[rim].max() / d.radius:.3g} / "
+                         f"{100 * dist[~rim].max() / d.radius:.3g} (valence {faces_at[k]})")
+        rows.append(f"| {label} | {int(faces_at[~rim].max())} | " + " | ".join(cells) + " |")
+        print(rows[-1], flush=True)
+    _append(_header("relax_tradeoff valence") + "Command: `python bench/relax_tradeoff.py valence`. "
+            f"Sphere cap, t/R = {t_rel}, the draft element subdivided {levels - 1} times, from the "
+            "raw Delaunay mesh and from it with the valence-8 vertex flipped away: largest distance "
+            "from the finest level's solution at the coarsest level's vertices, % of R, overall / "
+            "rim / interior (valence of the worst interior vertex).\n\n| coarse mesh | largest "
+            "interior valence | level 0 | level 1 |\n|---|---|---|---|\n" + "\n".join(rows) + "\n")
 
 
 def thickness() -> None:
@@ -241,4 +283,4 @@ if __name__ == "__main__":
 
         t_rel = tuple(float(v) for v in os.environ.get("T_REL", "0.0025,0.02").split(","))
         {"accuracy": lambda: accuracy(only=tuple(sys.argv[2:]), thicknesses=t_rel), "big": big,
-         "thickness": thickness}[mode]()
+         "thickness": thickness, "valence": valence}[mode]()

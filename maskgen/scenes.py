@@ -600,6 +600,13 @@ def run_scene(scene: Scene, settings: RelaxSettings, *, warnings=(), callback=No
                      max_iter=settings.max_iter, seed=settings.seed, callback=callback)
     pv = _with_layout_estimate(pv, settings)
     pv, refinements = refine_to_accuracy(pv, settings, callback=callback)
+    warnings = list(warnings)
+    if (settings.accuracy is not None and pv.estimate is not None
+            and pv.estimate.max_relative > settings.accuracy):
+        why = ("only disk meshes are refined" if pv.scene.kind != "disk" else
+               f"after {refinements} of at most {settings.max_refinements} subdivisions")
+        warnings.append(f"estimated discretisation error {100 * pv.estimate.max_relative:.3g}% of L "
+                        f"is above the accuracy asked for, {100 * settings.accuracy:.3g}% ({why})")
     wall = time.perf_counter() - t0
     return ShapePreview(settings, pv.scene, pv, measure(pv), tuple(warnings), wall, refinements)
 

@@ -15,8 +15,10 @@ by faces ``(a, b, c)`` and ``(b, a, d)`` into ``(c, d)``::
         d                d
 
 changes the valences of a, b (-1) and c, d (+1).  A flip is made when it lowers
-``sum (valence - ideal)^2`` (ideal 6 inside, 4 on the boundary; an ear costs extra),
-keeps both faces counter-clockwise and keeps every new angle above ``min_angle_deg``.
+``sum max(|valence - ideal| - 1, 0)^2`` (ideal 6 inside, 4 on the boundary; an ear
+costs extra),
+keeps both faces counter-clockwise and keeps every new angle above ``min_angle_deg``;
+valences one from the ideal cost nothing, so only the 8s, 4s (and ears) are flipped.
 """
 from __future__ import annotations
 
@@ -32,10 +34,12 @@ EAR_PENALTY = 4.0
 
 
 def _cost(valence: int, boundary: bool) -> float:
+    """Only valences two or more from the ideal cost anything: a Delaunay mesh's 5s and
+    7s are left alone (flipping them too made the annulus's error larger)."""
     if boundary:
         # faces at a rim vertex = valence - 1; an ear has valence 2
-        return (valence - 4) ** 2 + (EAR_PENALTY if valence <= 2 else 0.0)
-    return float((valence - 6) ** 2)
+        return max(abs(valence - 4) - 1, 0) ** 2 + (EAR_PENALTY if valence <= 2 else 0.0)
+    return float(max(abs(valence - 6) - 1, 0) ** 2)
 
 
 def _ccw(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> float:

@@ -435,7 +435,9 @@ def build_scene(source, settings: RelaxSettings) -> Scene:
     disk = _disk_design(source)
     if disk is not None:
         return disk_scene(disk[0], thickness=settings.thickness_mm, element_size=settings.element_size_mm)
-    return layout_scene(source, thickness=settings.thickness_mm, element_size=settings.element_size_mm)
+    # the isometry model returns the seed: no coarse relaxation to start from
+    return layout_scene(source, thickness=settings.thickness_mm, element_size=settings.element_size_mm,
+                        coarse_start=settings.model is Model.SHELL)
 
 
 @dataclass(frozen=True, eq=False)

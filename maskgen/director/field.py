@@ -470,11 +470,8 @@ def field_from_metadata(meta: dict | None) -> DirectorField | None:
 
 def parse_center(text) -> tuple[float, float]:
     """``"X,Y"`` (mm) or a pair -> ``(x, y)`` finite floats."""
-    if isinstance(text, str):
-        parts = text.replace(";", ",").split(",")
-    else:
-        parts = list(text)
     try:
+        parts = text.replace(";", ",").split(",") if isinstance(text, str) else list(text)
         x, y = (float(p) for p in parts)
     except (TypeError, ValueError):
         raise GeometryError(f"center={text!r} must be 'X,Y' in mm") from None

@@ -217,6 +217,19 @@ class DirectorField:
         d = np.array([[p.x_mm, p.y_mm] for p in self.defects])
         return np.min(np.hypot(xy[:, None, 0] - d[None, :, 0], xy[:, None, 1] - d[None, :, 1]), axis=1)
 
+    def turn_length_mm(self, xy: np.ndarray) -> np.ndarray:
+        """``(N,)`` length (mm) over which the director near each point turns by about a
+        radian: the distance to the centre of a centred field, the sampled field's
+        shortest turning length (and the distance to any defect) on a grid, inf for a
+        uniform field."""
+        xy = np.asarray(xy, float).reshape(-1, 2)
+        if self.kind == "uniform":
+            return np.full(len(xy), np.inf)
+        d = self.distance_to_defect(xy)
+        if self.grid is not None:
+            d = np.minimum(d, self.grid.turn_length_mm())
+        return d
+
     def covers(self, bounds: tuple[float, float, float, float], tol: float = 1e-9) -> bool:
         """Whether the field is defined over the rectangle ``(x0, y0, x1, y1)`` mm."""
         if self.grid is None:
@@ -253,6 +266,23 @@ class DirectorField:
         n = math.cos(alpha) * er + math.sin(alpha) * ephi
         n[at_centre] = (1.0, 0.0)
         return n
+
+    def vector_at(self, x: float, y: float) -> tuple[float, float]:
+        """:meth:`vectors` at one point, in plain floats (the tracer's right-hand side
+        calls it at every stage: numpy's per-call overhead would dominate)."""
+        if self.kind == "uniform":
+            a = math.radians(self.angle_deg)
+            return math.cos(a), math.sin(a)
+        if self.kind == "grid":
+            n = self.vectors(np.array([[x, y]]))[0]
+            return float(n[0]), float(n[1])
+        dx, dy = x - self.center_mm[0], y - self.center_mm[1]
+        r = math.hypot(dx, dy)
+        if r == 0:
+            return 1.0, 0.0
+        ca, sa = math.cos(self.spiral_angle_rad), math.sin(self.spiral_angle_rad)
+        ex, ey = dx / r, dy / r
+        return ca * ex - sa * ey, ca * ey + sa * ex
 
     def angle_rad(self, xy: np.ndarray) -> np.ndarray:
         """Director angle to the x axis, rad, in ``(-pi/2, pi/2]``, at ``xy (..., 2)`` mm."""

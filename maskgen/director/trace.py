@@ -24,8 +24,6 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy.integrate import DOP853
-from scipy.optimize import brentq
 
 from maskgen.director.field import DirectorField
 from maskgen.errors import GeometryError
@@ -104,6 +102,8 @@ class TracedCurve:
             value = np.asarray(cuts(pts), float)
             change = np.flatnonzero(np.sign(value[:-1]) * np.sign(value[1:]) < 0)
             if len(change):
+                from scipy.optimize import brentq  # on use: `maskgen relax` imports this module
+
                 roots = [brentq(lambda u: float(cuts(self.evaluate([u]))[0]), grid[k], grid[k + 1],
                                 xtol=1e-14 * max(1.0, L)) for k in change]
                 grid = np.sort(np.concatenate([grid, roots]))
@@ -132,9 +132,7 @@ def _field_scale(field: DirectorField, xy: np.ndarray, fallback: float) -> float
     """Length over which the director turns by about a radian near ``xy``, mm."""
     if field.kind == "uniform":
         return fallback
-    if field.kind == "grid":
-        return field.grid.turn_length_mm()
-    return float(max(field.distance_to_defect(xy)[0], 1e-300))
+    return float(max(field.turn_length_mm(xy)[0], 1e-300))
 
 
 def trace(field: DirectorField, material: Material, start, *, family: int = 1,
@@ -181,11 +179,24 @@ def trace(field: DirectorField, material: Material, start, *, family: int = 1,
     ref = tangent(field, material, x0, family)[0] if heading is None else np.asarray(heading, float)
     state = {"ref": tangent(field, material, x0, family, ref)[0]}
 
-    def rhs(_s, x):
-        return tangent(field, material, x, family, state["ref"])[0]
+    th = family * material.theta_rad
+    c, s = math.cos(th), math.sin(th)
+
+    def rhs(_s, x):  # tangent() for one point, in plain floats
+        nx, ny = field.vector_at(float(x[0]), float(x[1]))
+        tx, ty = c * nx - s * ny, s * nx + c * ny
+        ref = state["ref"]
+        if tx * ref[0] + ty * ref[1] < 0:
+            tx, ty = -tx, -ty
+        return np.array([tx, ty])
 
     scale = _field_scale(field, x0, length)
     atol = rtol * max(scale, 1e-12)
+    # scipy.integrate and scipy.optimize on use (~0.5 s CPU): every `maskgen relax`
+    # imports this module through the pattern registry
+    from scipy.integrate import DOP853
+    from scipy.optimize import brentq
+
     # steps no longer than a tenth of the field's scale: the orientation test then
     # never has to decide between two nearly opposite tangents
     solver = DOP853(rhs, 0.0, x0, float(length), rtol=rtol, atol=atol,

@@ -9,7 +9,8 @@ gives ``(a, b)``; Newton's method on the traced end point
 (:func:`maskgen.director.trace.trace`; Broyden's update of the Jacobian) makes the
 landing exact (to 1e-10 of the
 tooth).  Each leg is a traced compatible curve, drawn as chords of at most
-``chord`` times the distance to the director's defect (or the tooth).  The joints
+``chord`` times the length over which the director turns by a radian (the distance
+to a centred field's defect; a grid's shortest turning length).  The joints
 between legs are the pattern's tips; their deficits come from the exact leg
 tangents by angle sums in the local director's frame.
 """
@@ -27,7 +28,7 @@ from maskgen.director.trace import tangent, trace
 from maskgen.errors import GeometryError, PatternError
 from maskgen.material import Material
 
-#: Polygon chord along a leg, as a fraction of the distance to the nearest defect.
+#: Polygon chord along a leg, as a fraction of the director's turning length there.
 LEG_CHORD = 0.05
 #: Newton iterations allowed to land a tooth on its station.
 MAX_NEWTON = 30
@@ -168,7 +169,7 @@ def snap_on_field(curve: np.ndarray, stations: np.ndarray, *, field: DirectorFie
             return np.where(shapely.contains_xy(sheet, xy[:, 0], xy[:, 1]), d, -d)
 
     def step(xy):
-        return np.maximum(chord * np.minimum(field.distance_to_defect(xy), 10 * span), 1e-6 * span)
+        return np.maximum(chord * np.minimum(field.turn_length_mm(xy), 10 * span), 1e-6 * span)
 
     pts = [stations[0]]
     joints, t_in, t_out = [], [], []

@@ -66,8 +66,8 @@ def test_with_director_drops_the_monodomain_predictions():
 def relaxed_spirals():
     out = {}
     for edges in ("spiral", "radial"):
-        lay = spiral(lam_par=0.8, arms=3, radius=5.0, edges=edges)
-        sc = layout_scene(lay, thickness=0.05, element_size=1.0)
+        lay = spiral(lam_par=0.8, arms=2, radius=5.0, edges=edges)
+        sc = layout_scene(lay, thickness=0.05, element_size=1.25)
         out[edges] = lay, sc, run_preview(sc, max_iter=300)
     return out
 

@@ -80,3 +80,31 @@ def test_open_cut_is_compatible_where_the_sheet_clips_it():
     assert lay.predictions["max_deviation_mm"] < 0.4 * 2.0  # straddles the cut
     signs = [t.sign for t in sorted(lay.tips, key=lambda t: t.y_mm)]
     assert len(signs) >= 5 and all(a != b for a, b in zip(signs, signs[1:]))
+
+
+def test_snap_and_check_on_a_printed_grid(tmp_path):
+    # the azimuthal field exported as a CSV grid (the printed-director workflow): the cut
+    # snapped on the grid is compatible with the grid and with the field it samples
+    import math
+
+    from maskgen.check import check_geometry
+    from maskgen.director import parse_director
+
+    path = tmp_path / "director.csv"
+    xs, ys = np.arange(3.5, 8.51, 0.5), np.arange(-2.5, 2.51, 0.5)
+    path.write_text("x_mm,y_mm,angle_deg\n" + "".join(
+        f"{x:g},{y:g},{math.degrees(math.atan2(y, x)) + 90:.10f}\n" for y in ys for x in xs))
+    lay = snap(np.array([[6.0, -2.0], [6.0, 2.0]]), lam_par=0.8, tooth=1.5, director=str(path),
+               sheet_bounds=(4.0, -1.5, 8.0, 1.5), lit_side="right")
+    assert lay.director.kind == "grid" and check_layout(lay).success
+    exact = check_geometry(lay.lit, lay.sheet, lay.material, director=parse_director("azimuthal"))
+    assert exact.success and exact.max_angle_error_deg < 0.01
+    svg = tmp_path / "cut.svg"
+    svg.write_bytes(__import__("maskgen").render_layout(lay, "svg"))
+    r = CliRunner().invoke(cli, ["check", str(svg), "--director", str(path)])
+    assert r.exit_code == 0 and "PASS" in r.output, r.output
+    # a grid that does not reach the sheet's corners is refused, not extrapolated
+    small = tmp_path / "small.csv"
+    small.write_text("".join(f"{x},{y},90\n" for y in (0, 1) for x in (5, 6)))
+    r = CliRunner().invoke(cli, ["check", str(svg), "--director", str(small)])
+    assert r.exit_code == 2 and "does not cover" in r.output

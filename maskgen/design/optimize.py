@@ -181,11 +181,14 @@ class DesignResult:
 
 def optimise_design(problem: DesignProblem, p0: np.ndarray, *, bounds: tuple[float, float],
                     max_iter: int = 100, gtol: float = 1e-7, ftol: float = 1e-10,
+                    restarts: int = 3,
                     callback: Optional[Callable[[int, Evaluation], Optional[bool]]] = None
                     ) -> DesignResult:
     """L-BFGS-B from ``p0`` within ``bounds = (lam_lo, lam_hi)`` (module docstring).
 
     ``callback(iteration, evaluation)`` after each evaluation; returning True stops.
+    An abnormal stop of L-BFGS-B (its line search failed) restarts it from the best design
+    up to ``restarts`` times, within ``max_iter`` iterations in all.
     A KeyboardInterrupt stops too (status ``interrupted``), keeping the best design.
     """
     from scipy.optimize import minimize
@@ -218,15 +221,27 @@ def optimise_design(problem: DesignProblem, p0: np.ndarray, *, bounds: tuple[flo
 
     status, message, nit = "abnormal", "", 0
     try:
-        res = minimize(fun, p0, jac=True, method="L-BFGS-B", bounds=[(lo, hi)] * len(p0),
-                       options={"maxiter": max_iter, "gtol": gtol, "ftol": ftol, "maxcor": 20})
-        nit = int(res.nit)
-        if res.success:
-            status, message = "converged", f"converged in {nit} iterations ({res.message})"
-        elif res.nit >= max_iter:
-            status, message = "max_iter", f"not converged in {max_iter} iterations"
-        else:
+        start = p0
+        for attempt in range(1 + restarts):
+            res = minimize(fun, start, jac=True, method="L-BFGS-B", bounds=[(lo, hi)] * len(p0),
+                           options={"maxiter": max_iter - nit, "gtol": gtol, "ftol": ftol,
+                                    "maxcor": 20})
+            nit += int(res.nit)
+            if res.success:
+                status, message = "converged", f"converged in {nit} iterations ({res.message})"
+                break
+            if nit >= max_iter:
+                status, message = "max_iter", f"not converged in {max_iter} iterations"
+                break
             status, message = "abnormal", f"optimiser stopped: {res.message}"
+            # A line search that failed (a rough landscape: trial steps that snap the
+            # sheet to another shape) is retried from the best design with a fresh
+            # quasi-Newton memory, while restarts remain and the last run made progress.
+            if "ev" not in best or res.nit == 0:
+                break
+            start = best["p"]
+        if attempt and status != "converged":
+            message += f" (after {attempt} restart(s) from the best design)"
     except _Stop:
         status, message = "stopped", f"stopped by the callback after {len(history)} relaxations"
     except KeyboardInterrupt:

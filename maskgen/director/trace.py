@@ -31,7 +31,7 @@ from maskgen.material import Material
 
 #: Default relative accuracy of the integration (of the field's length scale).
 RTOL = 1e-12
-#: The walk stops this many core radii from a defect (where the director turns fast).
+#: Most accepted steps of one walk (a walk that needs more reports ``stopped="steps"``).
 MAX_STEPS = 200_000
 
 

@@ -25,7 +25,7 @@ import shapely
 from maskgen.director.curvature import vertex_deficit
 from maskgen.director.field import DirectorField
 from maskgen.director.trace import tangent, trace
-from maskgen.errors import GeometryError, PatternError
+from maskgen.errors import PatternError
 from maskgen.material import Material
 
 #: Polygon chord along a leg, as a fraction of the director's turning length there.

@@ -6,7 +6,8 @@ import pytest
 from PIL import Image
 
 from maskgen.director import DirectorField, parse_director
-from maskgen.director.field import parse_center, read_grid_csv
+from maskgen.director.field import parse_center
+from maskgen.director.files import read_grid_csv
 from maskgen.errors import FileFormatError, GeometryError, MaskgenError
 
 

@@ -16,13 +16,15 @@ from maskgen.mask_files import read_mask
 @click.command(help="""Check that every lit/dark interface in a mask file is compatible.
 
 Reads an SVG, DXF or GDS mask (maskgen's own, or one drawn by hand with a layer named
-'lit'), measures each interface segment's angle to the director (x) and its relative
-length mismatch |dl_A/dl - 1| for the given material, lists the offenders, and exits 0
-when all are within tolerance, 1 otherwise (2 for bad input).
+'lit'), measures each interface segment's angle to the director (x, or with --director
+the local director at the segment's midpoint; default: the field the file records) and
+its relative length mismatch |dl_A/dl - 1| for the given material, lists the
+offenders, and exits 0 when all are within tolerance, 1 otherwise (2 for bad input).
 
 \b
 Example:
-  maskgen check output/cone.svg --lambda 0.8""")
+  maskgen check output/cone.svg --lambda 0.8
+  maskgen check printed.svg --lambda 0.8 --director director.csv""")
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("--lambda", "lam_par", type=float, default=None,
               help="lambda_par to check against. [default: the one in the file's metadata]")

@@ -23,9 +23,7 @@ import os
 from contextlib import contextmanager
 from typing import Any, Mapping
 
-import ezdxf
 import numpy as np
-from ezdxf.lldxf.const import DXFError
 from shapely.geometry import MultiPolygon, Polygon, box
 
 from maskgen import resources
@@ -143,6 +141,8 @@ def dxf_bytes(layout: Layout, options: RenderOptions, provenance: Mapping[str, A
     axis = page.mirror_axis_x_mm if options.mirror else None
     version = str(provenance.get("maskgen_version") or __version__)
     notes = annotate(layout, options, page, version)
+    import ezdxf  # on use (~0.3 s): importing maskgen.render must not pay for it
+
     with _quiet_ezdxf():
         doc = ezdxf.new("R12")
     doc.appids.add(APPID)
@@ -192,6 +192,9 @@ def dxf_bytes(layout: Layout, options: RenderOptions, provenance: Mapping[str, A
 
 
 def _open(source: str | os.PathLike | bytes):
+    import ezdxf
+    from ezdxf.lldxf.const import DXFError
+
     try:
         if isinstance(source, (bytes, bytearray)):
             text = bytes(source).decode("cp1252", errors="replace")

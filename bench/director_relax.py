@@ -11,7 +11,8 @@ bi-strip of docs/physics.md §3.5 on a curved director) against the straight cut
 stretch again, and Gauss-Bonnet in a disk about each junction (0.4 x the closest
 junction spacing) against its +-Omega/2.
 
-    python bench/director_relax.py            # prints a table (CPU and wall seconds)
+    python bench/director_relax.py              # prints the tables (CPU and wall seconds)
+    python bench/director_relax.py --junctions  # per-junction Gauss-Bonnet, fine mesh
 """
 from __future__ import annotations
 
@@ -79,7 +80,38 @@ def run_cut(kind: str, thickness: float, *, element=0.4, tooth=2.0, lam_par=0.8)
     return out
 
 
+def run_junctions(thickness: float, *, element=0.25, arms=2, radius=5.0, lam_par=0.8):
+    """Gauss-Bonnet in a disk about each spiral junction (kink, tip; 0.4 x their spacing)
+    against the prediction there: the junction's deficit plus the edges' share inside
+    the disk (:func:`maskgen.director.curvature.curvature_within`)."""
+    from maskgen.director.curvature import curvature_within
+
+    cpu, wall = time.process_time(), time.time()
+    lay = spiral(lam_par=lam_par, arms=arms, radius=radius)
+    sc = layout_scene(lay, thickness=thickness, element_size=element)
+    pv = run_preview(sc, max_iter=400)
+    d, _ = angle_defects(pv.result.x, sc.mesh.faces)
+    kink, tip = lay.tips[0], lay.tips[1]
+    rho = 0.4 * math.hypot(kink.x_mm - tip.x_mm, kink.y_mm - tip.y_mm)
+    rows = []
+    for t in lay.tips:
+        at = (t.x_mm, t.y_mm)
+        rows.append((math.degrees(t.angle_rad), math.degrees(curvature_within(lay, at, rho)),
+                     math.degrees(total_curvature_near(pv.result.x, sc.mesh, at, rho, d))))
+    return {"t_mm": thickness, "element_mm": element, "success": pv.result.success,
+            "nit": pv.result.nit, "vertices": sc.mesh.n_vertices, "rho_mm": rho, "rows": rows,
+            "cpu_s": time.process_time() - cpu, "wall_s": time.time() - wall}
+
+
 def main() -> None:
+    if "--junctions" in sys.argv:
+        print("t_mm  element  vertices  rho_mm  junction: point deficit / predicted in disk / measured (deg)  cpu s  wall s")
+        for t in (0.05, 0.025):
+            r = run_junctions(t)
+            rows = "; ".join(f"{a:.2f} / {b:.2f} / {c:.2f}" for a, b, c in r["rows"])
+            print(f"{r['t_mm']:.3f}  {r['element_mm']:.2f}  {r['vertices']:8d}  {r['rho_mm']:.3f}  {rows}  "
+                  f"{r['cpu_s']:.1f}  {r['wall_s']:.1f}", flush=True)
+        return
     print("edges   t_mm  ok  nit  vertices  stretch     GB(centre) deg  predicted deg  cpu s  wall s")
     for edges in ("spiral", "radial"):
         for t in (0.1, 0.05):

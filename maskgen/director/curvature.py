@@ -74,3 +74,45 @@ def lit_disk_deficit(field: DirectorField, material: Material) -> float:
     lp, lq = material.lam_par, material.lam_perp
     c = lp ** 2 * math.sin(alpha) ** 2 + lq ** 2 * math.cos(alpha) ** 2
     return 2 * math.pi * (1.0 - c / (lp * lq))
+
+
+def azimuthal_edge_curvature(layout) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss curvature (rad) each interface segment of ``layout`` carries, for a layout
+    on an azimuthal director with compatible interfaces: ``(midpoints (N, 2) mm,
+    K (N,) rad)``.
+
+    Every compatible curve of the azimuthal field is a log spiral, with geodesic
+    curvature ``cos(theta)/r`` (dark) and ``(lam_par/lam_perp) cos(theta)/r`` (lit)
+    towards the centre (:func:`spiral_edge_curvature`); a chord of length ``l`` at
+    radius ``r`` carries ``+-(1 - lam_par/lam_perp) cos(theta) l / r``, + where the lit
+    side faces away from the centre (lit lies left of each edge of the oriented rings).
+    """
+    import shapely
+
+    from maskgen.layout import interface_segments
+
+    field = layout.director
+    if field is None or field.kind != "azimuthal":
+        raise ValueError("azimuthal_edge_curvature needs a layout on an azimuthal director")
+    segs = interface_segments(shapely.orient_polygons(layout.lit), layout.sheet, layout.tolerance_mm)
+    mid = segs.mean(axis=1) - np.asarray(field.center_mm)
+    d = segs[:, 1] - segs[:, 0]
+    length = np.hypot(d[:, 0], d[:, 1])
+    r = np.hypot(mid[:, 0], mid[:, 1])
+    left = np.column_stack([-d[:, 1], d[:, 0]])
+    outside = np.einsum("ij,ij->i", left, mid) > 0
+    m = layout.material
+    k = (1.0 - m.lam_par / m.lam_perp) * math.cos(m.theta_rad) * length / r
+    return segs.mean(axis=1), np.where(outside, k, -k)
+
+
+def curvature_within(layout, centre, radius_mm: float) -> float:
+    """Predicted Gauss curvature (rad) inside the disk ``|x - centre| <= radius_mm``:
+    the tips' deficits plus the edges' share (:func:`azimuthal_edge_curvature`, by
+    chord midpoint) -- what Gauss-Bonnet on the relaxed surface should find there."""
+    c = np.asarray(centre, float)
+    mid, k = azimuthal_edge_curvature(layout)
+    inside = np.hypot(*(mid - c).T) <= radius_mm
+    tips = sum(t.angle_rad for t in layout.tips
+               if math.hypot(t.x_mm - c[0], t.y_mm - c[1]) <= radius_mm)
+    return float(tips + k[inside].sum())

@@ -79,3 +79,14 @@ def test_cli_renders_every_format_and_each_passes_check(tmp_path):
         assert runner.invoke(cli, ["check", str(p), "--director", "x"]).exit_code == 1
     r = runner.invoke(cli, ["spiral", "--lit-fraction", "2", "--out", str(tmp_path / "x.svg")])
     assert r.exit_code == 2 and "--lit-fraction" in r.output
+
+
+def test_edge_chords_and_tips_add_up_to_the_closed_form():
+    # a third route: the curvature each polygon chord carries (geodesic-curvature jump,
+    # by its midpoint radius) plus the tips, summed over the whole disk
+    from maskgen.director.curvature import curvature_within
+
+    for kw in (dict(arms=2, radius=5.0), dict(arms=5, lit_fraction=0.3, radius=5.0, lam_par=0.6)):
+        layout = spiral(**kw)
+        total = curvature_within(layout, (0.0, 0.0), 0.999 * layout.params["radius_mm"])
+        assert math.isclose(total, layout.predictions["centre_curvature_closed_form_rad"], rel_tol=1e-4)

@@ -27,7 +27,7 @@ from maskgen.relax.estimate import richardson_estimate, rigid_align, shape_error
 from maskgen.relax.measure import (angle_defects, boundary_vertices, cone_semi_angle, fit_sphere,
                                    meridian_distance, revolution_axis, revolution_profile,
                                    total_curvature_near)
-from maskgen.relax.mesh import mesh_disk, mesh_layout
+from maskgen.relax.mesh import mesh_disk, mesh_layout, mesh_polygon
 from maskgen.relax.seeds_coarse import interpolate
 from maskgen.relax.metric import azimuthal_metric, chord_corrected_metric, onoff_metric
 from maskgen.relax.types import Mesh, MetricField
@@ -99,10 +99,15 @@ def _check_thickness(t: float, length: float) -> float:
 #: for a scene with a smooth isometry: a cone at fine quality took 25 iterations from its
 #: normal-quality relaxation against 16 from the circular cone (bench/RESULTS.md).
 COARSE_FACTOR, COARSEST, COARSE_TOL, COARSE_MAX_ITER = 2.0, 0.25, 1e-5, 300
+#: A coarse level whose interface-conforming mesh keeps more than this fraction of the
+#: finer level's vertices (small teeth fix its size) is meshed ignoring the interfaces,
+#: faces lit by centroid: snap at normal, 1100 -> 84 vertices; the 1283-vertex level then
+#: took 50 iterations from it, 95 from flat (bench/RESULTS.md relax_scenes).
+COARSE_SHRINK = 0.6
 
 
 def layout_scene(layout: Layout, *, thickness: float, element_size: float,
-                 coarse_start: bool = True) -> Scene:
+                 coarse_start: bool = True, finer_vertices: int | None = None) -> Scene:
     """On/off layout: mesh conforming to every interface, refined at tips; seeded with
     the exact isometry its pattern registers (pyramid, saddle), else the flat sheet.
 
@@ -110,7 +115,8 @@ def layout_scene(layout: Layout, *, thickness: float, element_size: float,
     :func:`maskgen.isometry.smooth_isometry`), else, with ``coarse_start``, from the
     same scene relaxed on a mesh :data:`COARSE_FACTOR` times coarser (itself started the
     same way, down to elements of :data:`COARSEST` ``* L``) and interpolated, else from
-    the seed."""
+    the seed.  ``finer_vertices`` (the coarse levels' own use) is the vertex count of the
+    level this scene starts: see :data:`COARSE_SHRINK`."""
     pattern = find_pattern(layout.name)
     if pattern is not None:
         length = pattern.length(layout)
@@ -125,6 +131,9 @@ def layout_scene(layout: Layout, *, thickness: float, element_size: float,
 
         layout = scene_layout(layout, element_size)
     mesh = mesh_layout(layout, size=element_size)
+    if (finer_vertices is not None and mesh.n_vertices > COARSE_SHRINK * finer_vertices
+            and layout.director is None):
+        mesh, coarse_start = mesh_polygon(layout.sheet, size=element_size), False
     metric = metric_of(mesh, layout, t)
     start = start_label = None
     smooth = pattern is not None and pattern.isometry is not None and pattern.smooth_start
@@ -137,12 +146,14 @@ def layout_scene(layout: Layout, *, thickness: float, element_size: float,
         start_label = f"smoothed to the {smooth_name}"
     elif coarse_start and COARSE_FACTOR * element_size <= COARSEST * length:
         # no smooth isometry: start from this layout relaxed on a mesh twice as coarse
-        coarse = layout_scene(source, thickness=t, element_size=COARSE_FACTOR * element_size)
+        coarse = layout_scene(source, thickness=t, element_size=COARSE_FACTOR * element_size,
+                              finer_vertices=mesh.n_vertices)
         relaxed = relax(ShellEnergy(coarse.mesh, coarse.metric),
                         coarse.seed if coarse.start is None else coarse.start,
                         tol=COARSE_TOL, max_iter=COARSE_MAX_ITER)
         start = interpolate(coarse.mesh, relaxed.x, mesh.points)
-        start_label = (f"relaxed first on a {coarse.mesh.n_vertices}-vertex mesh "
+        blurred = " ignoring the interfaces" if not np.any(coarse.mesh.region) else ""
+        start_label = (f"relaxed first on a {coarse.mesh.n_vertices}-vertex mesh{blurred} "
                        f"({relaxed.nit} iterations) and interpolated")
     return Scene("onoff", mesh, metric, seed, name, length, t, layout=layout,
                  predictions=dict(layout.predictions), start=start, start_label=start_label)

@@ -140,3 +140,17 @@ def test_pleated_bistrip_is_an_exact_isometry_piece_by_piece(side, teeth, pitch)
     np.testing.assert_allclose(got, np.linalg.norm(a * (q - p), axis=1), rtol=1e-10)
     x = pleated_bistrip_shape(lay, p)
     assert np.all(x[~lit, 2] == 0) and np.ptp(x[lit, 2]) > 1   # dark flat, lit tilted up
+
+
+def test_a_coarse_level_that_does_not_shrink_ignores_the_interfaces():
+    """A coarse level meshed nearly as fine as the level it starts (teeth fix the mesh)
+    is meshed without the interfaces, its faces lit by centroid, and goes no coarser."""
+    lay = bistrip(lam_par=0.8, width=12, height=4, teeth=2)
+    conforming = layout_scene(lay, thickness=0.1, element_size=1.0, coarse_start=False)
+    blurred = layout_scene(lay, thickness=0.1, element_size=1.0,
+                           finer_vertices=conforming.mesh.n_vertices)
+    assert np.any(conforming.mesh.region) and not np.any(blurred.mesh.region)
+    assert blurred.start is None and blurred.mesh.n_vertices < conforming.mesh.n_vertices
+    lit = ~np.all(np.isclose(blurred.metric.abar, np.eye(2)), axis=(1, 2))
+    area = np.abs(blurred.mesh.face_areas())
+    assert area[lit].sum() == pytest.approx(lay.lit.area, rel=0.2)   # lit by centroid

@@ -73,7 +73,7 @@ def _scene(ctx, args: tuple[str, ...]):
 QUALITY_HELP = ("Mesh size and solver tolerance preset: draft L/8, 1e-6 (sized for 2% of L); "
                 "normal L/16, 1e-8 (0.5%); fine L/32, 1e-9 (0.15%). Measured discretisation "
                 "error on the sphere, cylinder, negative-K and profile disk targets at "
-                "t = 0.02 L: at most 1.7% (draft), 0.55% (normal), 0.14% (fine) of L; thin limit "
+                "t = 0.02 L: at most 1.6% (draft), 0.54% (normal), 0.14% (fine) of L; thin limit "
                 "(t = 0.0025 L), distance from the design on the first three: 1.0%, 0.33%, "
                 "0.15% (bench/RESULTS.md). The report carries the relaxer's own (upper) "
                 "estimate; --accuracy refines until it is within a value.")

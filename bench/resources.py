@@ -41,13 +41,14 @@ CASES = [
     ("check array 100 x 100 SVG", "check a100.svg"),
     ("check array 100 x 100 DXF", "check a100.dxf"),
     ("calibrate 1e5 rows", "calibrate material rows1e5.csv --out c.json"),
+    ("calibrate projector 1e5 rows", "calibrate projector grey1e5.csv --out c.json"),
     # commands bounded by their ranges (no step large enough to estimate): the peak at the caps
     ("cone", "cone --lambda 0.8 --size 20 --out p.svg --out p.png"),
     ("anticone", "anticone --lambda 0.8 --size 20 --out p.svg"),
     ("bistrip 10,000 teeth (the cap)", "bistrip --height 10 --pitch 0.001 --out p.svg --force"),
     ("build array template", "build array --out p.svg --force"),
     ("snap 10,000 teeth (the cap)", "snap --input curve.csv --tooth 0.0025 --out p.svg --force"),
-    ("snap 1e6-row curve CSV", "snap --input big.csv --tooth 0.01 --out p.svg --force"),
+    ("snap 1e5-row curve CSV", "snap --input big.csv --tooth 0.01 --out p.svg --force"),
     ("templates", "templates"),
     # projector frames: designs that fill most of the field, so the whole-grid estimate binds
     ("frames 3-step sequence, LCR4500 bit-planes",
@@ -123,9 +124,11 @@ def _prepare_projector(folder: Path) -> None:
     from tests.projector.conftest import projected_radiance, render_camera, setup, target_radiance
 
     (folder / "dev8k.toml").write_text(DEV8K)
-    (folder / "sq.toml").write_text(DEV8K.replace("7680", "4096").replace("4320", "4096")
+    (folder / "sq.toml").write_text(DEV8K.replace("bench 8K", "bench 4096 square")
+                                    .replace("7680", "4096").replace("4320", "4096")
                                     .replace("0.00625", "0.0125"))
-    (folder / "dmd4k.toml").write_text(DEV8K.replace("7680", "3840").replace("4320", "2160")
+    (folder / "dmd4k.toml").write_text(DEV8K.replace("bench 8K", "bench 4K DMD")
+                                       .replace("7680", "3840").replace("4320", "2160")
                                        .replace("0.00625", "0.0125").replace('"grey"', '"rgb24"')
                                        .replace("[8]", "[1, 2, 3, 4, 5, 6, 7, 8]")
                                        .replace("16667", "235").replace("3600000000", "2000000"))
@@ -153,7 +156,7 @@ def _prepare(folder: Path) -> None:
     t = np.linspace(0, 1, 2000)
     np.savetxt(folder / "curve.csv", np.column_stack([20 * t - 10, 3 * np.sin(6 * t)]),
                delimiter=",", fmt="%.6f")
-    t = np.linspace(0, 1, 1_000_000)
+    t = np.linspace(0, 1, 100_000)
     np.savetxt(folder / "big.csv", np.column_stack([20 * t - 10, 3 * np.sin(6 * t)]),
                delimiter=",", fmt="%.6f")
 
@@ -166,6 +169,11 @@ def _prepare(folder: Path) -> None:
     with open(folder / "rows1e5.csv", "w") as fh:
         fh.write("intensity_mw_cm2,lambda_par\n")
         np.savetxt(fh, np.column_stack([intensity, lam]), delimiter=",", fmt="%.6f")
+    grey = rng.integers(0, 256, 100_000)
+    power = 130 * (grey / 255) ** 2.2 + 0.1 + rng.normal(0, 0.2, grey.size)
+    with open(folder / "grey1e5.csv", "w") as fh:
+        fh.write("grey,intensity_mw_cm2\n")
+        np.savetxt(fh, np.column_stack([grey, np.abs(power)]), delimiter=",", fmt=["%d", "%.5f"])
 
 
 #: The child: ``python -m maskgen ARGS`` that writes its peak resident memory (``VmHWM``,

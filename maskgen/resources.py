@@ -1,9 +1,11 @@
 """Memory this process may use, and what a step will need, checked before it allocates.
 
 Every large allocation in maskgen (a PNG raster, a grey-scale map, a radial grid, a
-layout of thousands of cells, a relaxation mesh and its sparse factorisation) first
-estimates its peak resident memory from its inputs (pixels, samples, cells, teeth,
-vertices) and calls :func:`require`, which refuses -- a one-line
+layout of thousands of cells, a relaxation mesh and its sparse factorisation, the
+projector frames of a sequence, camera photos, a checkerboard frame) first estimates
+its peak resident memory from its inputs (pixels, samples, cells, teeth, vertices,
+mirrors x steps x bit-planes, photo pixels read from the file headers) and calls
+:func:`require`, which refuses -- a one-line
 :class:`~maskgen.errors.ResourceError` naming the estimate, the limit and the option
 that brings the estimate down -- above the memory budget:
 
@@ -22,7 +24,9 @@ estimates: refusing a step that would have fitted is a nuisance, starting one th
 exhausts the machine is a failure.
 
 Files are checked too: :func:`require_disk_space` refuses an output larger than the
-free space of its folder before writing (``maskgen.fileio.atomic_write`` calls it).
+free space of its folder before writing (``maskgen.fileio.atomic_write`` calls it), and
+a command's files together are checked before the first is written
+(:func:`maskgen.fileio.require_output_space`).
 """
 from __future__ import annotations
 
@@ -67,8 +71,9 @@ RELAX_FILL_EXPONENT = 0.05
 #: Reading a mask file to check it, per byte of file: parse, rings, union, interface
 #: segments (measured 82x for SVG, 24x DXF with the child's own peak, 60x GDSII).
 READ_BYTES_PER_FILE_BYTE = {".svg": 100.0, ".gds": 75.0, ".dxf": 30.0}
-#: Reading and fitting a calibration CSV, per byte of file (36x at 1e5 rows).
-CSV_BYTES_PER_FILE_BYTE = 42.0
+#: Reading and fitting a calibration CSV, per byte of file (36x for 1e5 material rows, 51x
+#: for 1e5 projector rows: shorter rows, more of them per byte).
+CSV_BYTES_PER_FILE_BYTE = 60.0
 #: Reading a snap curve CSV, per byte of file (14x at 1e6 rows).
 CURVE_CSV_BYTES_PER_FILE_BYTE = 18.0
 #: Projector frames (``maskgen frames``), per native mirror of the device (measured with

@@ -15,7 +15,8 @@
                                              physics?);
 ``python bench/relax_tradeoff.py big``        one ~20k-vertex sphere cap;
 ``python bench/relax_tradeoff.py valence``    the sphere cap from a mesh with and without
-                                             its valence-8 vertex.
+                                             its valence-8 vertex;
+``python bench/relax_tradeoff.py softmode``   the Gaussian bump's departure from its design.
 
 Each appends a dated section to bench/RESULTS.md.
 """
@@ -241,6 +242,38 @@ def valence(levels: int = 3, t_rel: float = 0.1) -> None:
             "interior valence | level 0 | level 1 |\n|---|---|---|---|\n" + "\n".join(rows) + "\n")
 
 
+def softmode() -> None:
+    """Why the Gaussian bump leaves its design: energies of the design (the seed) and of
+    the relaxed sheet, and the rim's displacement by azimuthal mode."""
+    d = dict(_disk_targets())["profile (Gaussian bump)"]
+    rows = []
+    for t_rel in (0.0025, 0.02):
+        sc = disk_scene(d, thickness=t_rel * d.radius, element_size=d.radius / 8, levels=0)
+        energy = ShellEnergy(sc.mesh, sc.metric)
+        res = relax(energy, sc.seed, tol=1e-10, max_iter=400)
+        seed_parts, parts = energy.parts(sc.seed), energy.parts(res.x)
+        x = rigid_align(res.x, sc.seed)
+        R = np.hypot(*sc.mesh.points.T)
+        phi = np.arctan2(sc.mesh.points[:, 1], sc.mesh.points[:, 0])
+        rim = R > 0.999 * d.radius
+        dz = x[rim, 2] - sc.seed[rim, 2]
+        modes = [np.hypot(2 * np.mean(dz * np.cos(k * phi[rim])), 2 * np.mean(dz * np.sin(k * phi[rim])))
+                 for k in (2, 3)]
+        dist = meridian_distance(x, d.psi_mm, -np.asarray(d.z_mm))
+        rows.append(f"| {t_rel} | {sc.mesh.n_vertices} | {res.nit} | {seed_parts.terms['stretch']:.3g} / "
+                    f"{seed_parts.terms['bend']:.3g} | {parts.terms['stretch']:.3g} / {parts.terms['bend']:.3g} | "
+                    f"{dz.mean():.3g} | {modes[0]:.3g} / {modes[1]:.3g} | {100 * dist.max() / d.radius:.3g} |")
+        print(rows[-1], flush=True)
+    _append(_header("relax_tradeoff softmode") + "Command: `python bench/relax_tradeoff.py softmode`. "
+            "The Gaussian-bump profile target (`_bump()`: z = 3 exp(-R^2/18) mm, R = 10 mm) on one "
+            "256-vertex mesh: stretch / bend energy (mu mm^3) of the design (the forward isometry) "
+            "and of the relaxed sheet, the rim's mean vertical displacement and its cos/sin 2phi and "
+            "3phi amplitudes after rigid alignment (mm), and the largest distance from the design, "
+            "% of R.\n\n| t/R | vertices | Newton iterations | design stretch / bend | relaxed "
+            "stretch / bend | rim dz mean | rim 2phi / 3phi | design error % |\n"
+            "|---|---|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n")
+
+
 def thickness() -> None:
     """t -> 0 at a fixed mesh: a discretisation error does not shrink, a physical one does."""
     d = disk.design(disk.SphereCap(curvature_radius=7.0), 10.0)
@@ -283,4 +316,5 @@ if __name__ == "__main__":
 
         t_rel = tuple(float(v) for v in os.environ.get("T_REL", "0.0025,0.02").split(","))
         {"accuracy": lambda: accuracy(only=tuple(sys.argv[2:]), thicknesses=t_rel), "big": big,
-         "thickness": thickness, "valence": valence}[mode]()
+         "thickness": thickness, "valence": valence,
+         "softmode": softmode}[mode]()

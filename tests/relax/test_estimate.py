@@ -93,5 +93,5 @@ def test_refining_to_an_accuracy_subdivides_until_the_estimate_is_within_it():
     assert err["max_mm"] >= err["rms_mm"] > 0 and err["max_relative"] == pytest.approx(err["max_mm"] / 10)
     assert "designed surface" in err["against"] and "subdivided 1x" in rep["model"]
     assert not fine.warnings
-    capped = relax_scene(design, mesh_size=2.5, thickness=0.5, accuracy=1e-4)
+    capped = relax_scene(design, mesh_size=5.0, thickness=0.5, accuracy=1e-4)
     assert capped.refinements == 2 and "above the accuracy asked for" in capped.warnings[-1]

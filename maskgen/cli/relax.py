@@ -102,7 +102,7 @@ Examples:
 @click.option("--accuracy", type=str, default=None, callback=_accuracy,
               help="Shape accuracy to reach, a fraction of the scene length L (0.3% or 0.003; "
                    "0.01%-50%): a disk is subdivided (up to twice) until its estimated "
-                   "discretisation error is within it. [default: the --quality preset's]")
+                   "discretisation error is within it. [default: none, the preset's mesh is kept]")
 @click.option("--mesh-size", type=float, default=None,
               help="Element size, mm (overrides --quality's; no refinement unless --accuracy).")
 @click.option("--tol", type=float, default=None, help="Relative gradient tolerance (overrides --quality's).")

@@ -152,6 +152,27 @@ def _merge_collinear(pts: np.ndarray) -> np.ndarray:
     return pts
 
 
+def _checked_curve(points, tooth: float, closed: bool | None) -> tuple[np.ndarray, float, bool]:
+    """``(curve (N, 2) mm, tooth mm, closed)``: the curve's shape, finiteness and tooth
+    count checked, a closed curve ending on its first point."""
+    tooth = positive_length("tooth", tooth)
+    curve = np.asarray(points, dtype=float)
+    if curve.ndim != 2 or curve.shape[1] != 2 or len(curve) < 2:
+        raise GeometryError(f"interface must be at least 2 points (x, y); got shape {curve.shape}")
+    if not np.all(np.isfinite(curve)):
+        raise GeometryError("interface coordinates must be finite numbers")
+    if closed is None:
+        closed = bool(np.allclose(curve[0], curve[-1], rtol=0, atol=1e-12 * max(1, np.abs(curve).max())))
+    if closed and not np.array_equal(curve[0], curve[-1]):
+        curve = np.vstack([curve, curve[:1]])
+    length = float(np.sum(np.hypot(*np.diff(curve, axis=0).T)))
+    if length / tooth > MAX_TEETH:  # 100,000 teeth took 106 s of CPU
+        raise PatternError(f"tooth={tooth:g} mm gives about {length / tooth:.3g} teeth along the "
+                           f"{length:g} mm curve; at most {MAX_TEETH} (tooth >= "
+                           f"{length / MAX_TEETH:.3g} mm)")
+    return curve, tooth, closed
+
+
 def snap_polyline(points: Sequence[Sequence[float]], *, lam_par: float, nu: float = 0.5,
                   tooth: float = 1.0, closed: bool | None = None,
                   corner_deg: float = 30.0, min_leg: float = 0.05) -> SnapResult:
@@ -177,21 +198,7 @@ def snap_polyline(points: Sequence[Sequence[float]], *, lam_par: float, nu: floa
         by at most ``min_leg`` of a tooth.
     """
     material = Material(lam_par, nu)
-    tooth = positive_length("tooth", tooth)
-    curve = np.asarray(points, dtype=float)
-    if curve.ndim != 2 or curve.shape[1] != 2 or len(curve) < 2:
-        raise GeometryError(f"interface must be at least 2 points (x, y); got shape {curve.shape}")
-    if not np.all(np.isfinite(curve)):
-        raise GeometryError("interface coordinates must be finite numbers")
-    if closed is None:
-        closed = bool(np.allclose(curve[0], curve[-1], rtol=0, atol=1e-12 * max(1, np.abs(curve).max())))
-    if closed and not np.array_equal(curve[0], curve[-1]):
-        curve = np.vstack([curve, curve[:1]])
-    length = float(np.sum(np.hypot(*np.diff(curve, axis=0).T)))
-    if length / tooth > MAX_TEETH:  # 100,000 teeth took 106 s of CPU
-        raise PatternError(f"tooth={tooth:g} mm gives about {length / tooth:.3g} teeth along the "
-                           f"{length:g} mm curve; at most {MAX_TEETH} (tooth >= "
-                           f"{length / MAX_TEETH:.3g} mm)")
+    curve, tooth, closed = _checked_curve(points, tooth, closed)
     dirs = material.compatible_directions()
     stations = _stations(curve, tooth, corner_deg, closed)
     if len(stations) < 2:
@@ -382,19 +389,7 @@ def _snap_on_field(points, field, *, lam_par, nu, tooth, closed, corner_deg, min
     from maskgen.patterns.snap_director import LEG_CHORD, snap_on_field
 
     material = Material(lam_par, nu)
-    tooth = positive_length("tooth", tooth)
-    curve = np.asarray(points, dtype=float)
-    if curve.ndim != 2 or curve.shape[1] != 2 or len(curve) < 2 or not np.all(np.isfinite(curve)):
-        raise GeometryError("interface must be at least 2 finite points (x, y) in mm")
-    if closed is None:
-        closed = bool(np.allclose(curve[0], curve[-1], rtol=0, atol=1e-12 * max(1, np.abs(curve).max())))
-    if closed and not np.array_equal(curve[0], curve[-1]):
-        curve = np.vstack([curve, curve[:1]])
-    length = float(np.sum(np.hypot(*np.diff(curve, axis=0).T)))
-    if length / tooth > MAX_TEETH:
-        raise PatternError(f"tooth={tooth:g} mm gives about {length / tooth:.3g} teeth along the "
-                           f"{length:g} mm curve; at most {MAX_TEETH} (tooth >= "
-                           f"{length / MAX_TEETH:.3g} mm)")
+    curve, tooth, closed = _checked_curve(points, tooth, closed)
     if not field.covers(tuple(curve.min(axis=0)) + tuple(curve.max(axis=0))):
         raise PatternError(f"director={field.source!r}: the grid does not cover the curve")
     from maskgen.patterns.snap_director import apex_heights

@@ -50,6 +50,8 @@ CASES = [
     ("snap 10,000 teeth (the cap)", "snap --input curve.csv --tooth 0.0025 --out p.svg --force"),
     ("snap 1e5-row curve CSV", "snap --input big.csv --tooth 0.01 --out p.svg --force"),
     ("templates", "templates"),
+    ("spiral 64 arms (the cap)", "spiral --arms 64 --radius 10 --out p.svg --force"),
+    ("design bump (defaults)", "design bump --size 20 --calibration demo --out p.png --force"),
     # projector frames: designs that fill most of the field, so the whole-grid estimate binds
     ("frames 3-step sequence, LCR4500 bit-planes",
      "frames {T}/sequences/three-shapes.toml --out fr --force"),
@@ -220,7 +222,7 @@ def run_case(args: str, folder: Path) -> dict:
 #: Commands whose memory is bounded by their ranges (caps on teeth, cells, pixels) rather
 #: than estimated: the table shows their peak at the cap, not an estimate/peak ratio.
 BOUNDED = {"cone", "anticone", "bistrip 10,000 teeth (the cap)", "build array template",
-           "snap 10,000 teeth (the cap)", "templates"}
+           "snap 10,000 teeth (the cap)", "templates", "spiral 64 arms (the cap)"}
 
 
 def table(rows) -> str:

@@ -766,8 +766,10 @@ def _ply(shape: ShapePreview, scene: tuple) -> bytes:
 def _png(shape: ShapePreview, scene: tuple) -> bytes:
     from maskgen.render.shape_preview import shape_png
 
+    layout = shape.scene.layout
     return shape_png(shape.x, shape.scene.mesh.faces, shape.gauss,
-                     title=f"{shape.name}: {shape.model_text}")
+                     title=f"{shape.name}: {shape.model_text}", reference=shape.scene.mesh.points,
+                     director=None if layout is None else layout.director)
 
 
 def _html(shape: ShapePreview, scene: tuple) -> bytes:

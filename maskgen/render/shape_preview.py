@@ -19,10 +19,40 @@ import textwrap
 import numpy as np
 
 
+def _director_ticks(x: np.ndarray, faces: np.ndarray, reference: np.ndarray, director) -> np.ndarray:
+    """The director's line field (:mod:`maskgen.render.director_lines`) carried onto the
+    plan view: each tick's ends mapped by the affine map of the reference face holding
+    its centre (deformed x, y).  ``(K, 2, 2)`` mm."""
+    import shapely
+
+    from maskgen.render.director_lines import line_field_segments
+
+    outline = shapely.MultiPolygon([shapely.Polygon(reference[f]) for f in faces]).buffer(0)
+    segs = line_field_segments(director, outline)
+    if len(segs) == 0:
+        return segs
+    from matplotlib.tri import Triangulation
+
+    tri = Triangulation(reference[:, 0], reference[:, 1], faces)
+    centre = segs.mean(axis=1)
+    face = tri.get_trifinder()(centre[:, 0], centre[:, 1])
+    segs, face = segs[face >= 0], face[face >= 0]
+    p = reference[faces[face]]                                  # (K, 3, 2) reference corners
+    q = x[faces[face]][:, :, :2]                                # (K, 3, 2) deformed x, y
+    e = np.stack([p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]], axis=-1)
+    f = np.stack([q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]], axis=-1)
+    grad = f @ np.linalg.inv(e)                                 # plan-view deformation gradient
+    return q[:, None, 0] + np.einsum("kij,kmj->kmi", grad, segs - p[:, None, 0])
+
+
 def shape_png(x: np.ndarray, faces: np.ndarray, gauss_vertex: np.ndarray, *, title: str = "",
-              dpi: int = 110) -> bytes:
+              dpi: int = 110, reference: np.ndarray | None = None, director=None) -> bytes:
     """PNG bytes of the two panels for ``x (N, 3)`` mm, ``faces (F, 3)`` and the
-    per-vertex Gauss curvature ``gauss_vertex (N,)`` 1/mm^2 (NaN on the boundary)."""
+    per-vertex Gauss curvature ``gauss_vertex (N,)`` 1/mm^2 (NaN on the boundary).
+
+    With ``reference (N, 2)`` mm and a patterned ``director``
+    (:class:`maskgen.director.DirectorField`) the plan view carries the director as a
+    faint line field, carried along by the deformation."""
     from matplotlib import cm, colors
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -74,6 +104,13 @@ def shape_png(x: np.ndarray, faces: np.ndarray, gauss_vertex: np.ndarray, *, tit
     k_norm = colors.Normalize(-lim, lim)
     plan.tripcolor(x[:, 0], x[:, 1], faces, facecolors=k_face, cmap=cm.RdBu_r, norm=k_norm,
                    edgecolors="face", linewidth=0.1)
+    if director is not None and reference is not None:
+        from matplotlib.collections import LineCollection
+
+        from maskgen.render.director_lines import COLOUR, OPACITY
+
+        ticks = _director_ticks(x, faces, np.asarray(reference, float), director)
+        plan.add_collection(LineCollection(ticks, colors=COLOUR, alpha=OPACITY, linewidths=0.6))
     plan.set_aspect("equal")
     plan.xaxis.set_major_locator(MaxNLocator(5))
     plan.yaxis.set_major_locator(MaxNLocator(5))

@@ -1,5 +1,7 @@
 """Shipped director templates build from an empty folder; previews draw the line field."""
 import json
+
+import numpy as np
 from pathlib import Path
 
 import pytest
@@ -35,3 +37,22 @@ def test_line_field_on_the_html_preview_only():
     assert b'id="director-field"' not in maskgen.render_layout(lay, "svg")  # never on a mask
     picture = mask_picture(lay, RenderOptions(), {})  # the HTML report's mask preview
     assert 'id="director-field"' in picture.svg and "azimuthal director" in picture.caption
+
+
+def test_shape_preview_plan_view_carries_the_deformed_line_field():
+    from maskgen.render.shape_preview import _director_ticks
+
+    lay = spiral(arms=2, radius=4.0, chord=0.1, rim_vertices=64)
+    from maskgen.relax.mesh import mesh_layout
+
+    mesh = mesh_layout(lay, size=1.0)
+    flat = np.column_stack([mesh.points, np.zeros(len(mesh.points))])
+    ticks = _director_ticks(flat, mesh.faces, mesh.points, lay.director)
+    # undeformed: the ticks are the reference line field over the sheet
+    np.testing.assert_allclose(ticks, line_field_segments(lay.director, lay.sheet), atol=1e-12)
+    assert len(ticks) > 50
+    # a uniform stretch by 2 along x doubles every tick's x extent
+    stretched = flat * np.array([2.0, 1.0, 1.0])
+    moved = _director_ticks(stretched, mesh.faces, mesh.points, lay.director)
+    np.testing.assert_allclose(np.diff(moved, axis=1)[:, 0, 0], 2 * np.diff(ticks, axis=1)[:, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(np.diff(moved, axis=1)[:, 0, 1], np.diff(ticks, axis=1)[:, 0, 1], atol=1e-12)

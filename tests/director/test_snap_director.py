@@ -108,3 +108,18 @@ def test_snap_and_check_on_a_printed_grid(tmp_path):
     small.write_text("".join(f"{x},{y},90\n" for y in (0, 1) for x in (5, 6)))
     r = CliRunner().invoke(cli, ["check", str(svg), "--director", str(small)])
     assert r.exit_code == 2 and "does not cover" in r.output
+
+
+def test_every_leg_of_a_tooth_is_compatible_and_lands_on_its_station():
+    from maskgen.director import lit_length_mismatch, parse_director
+    from maskgen.material import Material
+    from maskgen.patterns.snap_director import _tooth
+
+    field, material = parse_director("azimuthal"), Material(0.8)
+    p, t = np.array([3.0, 1.7]), np.array([2.5, 0.85])  # a long tooth: Newton needs Broyden
+    legs = _tooth(field, material, p, t, 1e-3, 0.05, True)
+    assert len(legs) == 2 and {leg.family for leg in legs} == {1, -1}
+    np.testing.assert_allclose(legs[0].points[0], p, atol=0)
+    assert np.hypot(*(legs[-1].end - t)) <= 1e-10 * np.hypot(*(t - p))
+    for leg in legs:
+        assert lit_length_mismatch(field, material, leg).max() <= 1e-9

@@ -43,11 +43,16 @@ def check_writable(path: str | os.PathLike, force: bool) -> Path:
     """Raise :class:`OutputExistsError` if ``path`` exists and ``force`` is false.
 
     A dangling symbolic link counts as existing (writing would replace the link), and
-    a folder is never writable as a file.
+    a folder is never writable as a file; a path through a file (``a.json/b.png``) raises
+    :class:`OutputWriteError`.
     """
     path = Path(path)
     if path.is_dir():
         raise OutputExistsError(f"{path} is a folder; name a file")
+    folder = _existing_folder(path)
+    if not folder.is_dir():  # a file where a folder of the path should be: caught before any write
+        raise OutputWriteError(f"{path}: cannot write ({folder} is a file, not a folder); "
+                               "nothing was written")
     if _exists(path) and not force:
         if path.is_symlink() and not path.exists():
             raise OutputExistsError(f"{path} exists (a symbolic link to {os.readlink(path)}, "

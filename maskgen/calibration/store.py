@@ -321,6 +321,26 @@ def update_calibration(path: str | os.PathLike, *, material: MaterialCalibration
 
     Raises
     ------
+    As :func:`merged_calibration`.
+    """
+    merged = merged_calibration(path, material=material, projector=projector, force=force)
+    write_calibration(path, merged, force=True)
+    return merged
+
+
+def merged_calibration(path: str | os.PathLike, *, material: MaterialCalibration | None = None,
+                       projector: ProjectorCalibration | None = None,
+                       force: bool = False) -> Calibration:
+    """What :func:`update_calibration` would write to ``path``, nothing written (a
+    command plans all its files, with their sizes, before the first is written).
+
+    Returns
+    -------
+    Calibration
+        The new part(s) with the part of the existing file they do not replace.
+
+    Raises
+    ------
     OutputExistsError
         If the file already holds the part and ``force`` is false.
     FileFormatError
@@ -346,6 +366,4 @@ def update_calibration(path: str | os.PathLike, *, material: MaterialCalibration
     if existing is not None:
         material = material if material is not None else existing.material
         projector = projector if projector is not None else existing.projector
-    merged = Calibration(material, projector)
-    write_calibration(path, merged, force=True)
-    return merged
+    return Calibration(material, projector)

@@ -6,7 +6,7 @@ from pathlib import Path
 import click
 
 from maskgen.errors import FileFormatError
-from maskgen.fileio import atomic_write, plan_outputs
+from maskgen.fileio import atomic_write, plan_outputs, require_output_space
 
 
 def _plot_path(plot: str | None, out: Path, suffix: str) -> Path | None:
@@ -52,8 +52,12 @@ def _apply(options):
 
 
 def _fit_and_write(part: str, csv: str, out: str, plot: str | None, force: bool, fit, plot_fn) -> None:
-    """Check the files, fit (``fit()``), store the ``part`` in ``out``, write the plot."""
-    from maskgen.calibration import update_calibration
+    """Check the files, fit (``fit()``), store the ``part`` in ``out``, write the plot.
+
+    Both files are planned together before the first is written: paths (no two the same
+    file, none the input), what may be replaced, then -- once their bytes are known --
+    their sizes against the free space."""
+    from maskgen.calibration.store import dumps, merged_calibration
 
     if not Path(csv).exists():
         raise FileFormatError(f"{csv}: no such file")
@@ -63,12 +67,15 @@ def _fit_and_write(part: str, csv: str, out: str, plot: str | None, force: bool,
     plan_outputs([("--out", out), ("--plot", plot_path)], force=True, inputs=[csv])
     plan_outputs([("--plot", plot_path)], force=force)
     result = fit()
-    update_calibration(out, force=force, **{part: result})
-    click.echo(result.summary())
-    click.echo(f"wrote {out} ({part} calibration)")
+    files = [(out, dumps(merged_calibration(out, force=force, **{part: result})),
+              f"{part} calibration")]
     if plot_path:
-        atomic_write(plot_path, plot_fn(result), force=force)
-        click.echo(f"wrote {plot_path} (plot)")
+        files.append((plot_path, plot_fn(result), "plot"))
+    require_output_space([(path, len(blob)) for path, blob, _ in files])
+    click.echo(result.summary())
+    for path, blob, what in files:
+        atomic_write(path, blob, force=True if path == out else force)
+        click.echo(f"wrote {path} ({what})")
 
 
 @calibrate.command(help="""Material curve intensity -> lambda_par from a lab CSV.

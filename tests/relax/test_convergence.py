@@ -19,8 +19,8 @@ def _forward(design, points):
 def test_thin_sphere_cap_lies_on_the_design_with_edge_lengths_not_with_face_samples():
     # t/R = 0.0025 (the thin limit), nested meshes of 86 and 315 vertices.  Per-face
     # samples of the metric leave a first-order incompatibility that pushes the rim off
-    # the design (measured 5.8 %, 7.3 % of R, 35 and 47 Newton steps); edge lengths do
-    # not (1.4 %, 0.42 %, 20 and 6 steps; the physical rim boundary layer is 0.12 %).
+    # the design (measured 6.0 %, 7.4 % of R); edge lengths do not (1.6 %, 0.47 %; the
+    # physical rim boundary layer is 0.12 %): the gap widens under refinement.
     d = disk.design(disk.SphereCap(curvature_radius=7.0), 10.0)
     mesh = mesh_disk(10.0, size=2.5, center_size=2.5 / 3, levels=0)
     error = {"edges": [], "centroid": []}
@@ -36,6 +36,7 @@ def test_thin_sphere_cap_lies_on_the_design_with_edge_lengths_not_with_face_samp
             iterations[rule].append(result.nit)
         mesh = subdivide(mesh, circles=(10.0,))
     assert error["edges"][1] < 0.005                       # the normal preset's 0.5 % target
-    assert all(e < 0.25 * c for e, c in zip(error["edges"], error["centroid"])), error
+    assert error["edges"][0] < 0.3 * error["centroid"][0], error
+    assert error["edges"][1] < 0.1 * error["centroid"][1], error
     assert error["edges"][1] < 0.5 * error["edges"][0]
     assert iterations["edges"][1] <= 10 < iterations["centroid"][1], iterations

@@ -11,6 +11,7 @@ bump     monodomain 20 mm square, Gaussian bump of height 10 % of its width
          (width = +-2 sigma = 10 mm, height 1 mm): RMS gap / height.
 dimples  monodomain 20 mm square, 2 x 2 dimples, pitch 10 mm, depth 1 mm.
 bump_azimuthal  the same bump on an azimuthal disk (a surface of revolution).
+reachable  the relaxed shape of a known monodomain design as the target (inverse crime).
 timing   the bump at the CLI's normal settings: wall and CPU time per design
          evaluation (relaxation + adjoint) against one relaxation from scratch of
          the final design at the same mesh.
@@ -165,6 +166,50 @@ def case_bump_azimuthal() -> list[str]:
     return rows
 
 
+def case_reachable() -> list[str]:
+    """Inverse crime on the monodomain sheet: a bump-like lam_par field is relaxed, its
+    shape becomes the target (a height grid), and the design starts from the same
+    heuristic as for the Gaussian bump.  Reaching it says the optimiser can find a
+    reachable monodomain shape; the Gaussian bump's residual is then about reach."""
+    from scipy.interpolate import griddata
+
+    from maskgen.design.objective import grid_target, vertex_weights
+
+    mesh = make_mesh("square", 20.0, 1.25)
+    space = design_space(mesh, phi=director_angle("x"), nu=NU, nodes="grid", resolution=4.0)
+    r2 = np.sum(space.node_xy ** 2, axis=1)
+    p_true = 0.78 + 0.12 * np.exp(-r2 / (2 * 4.0 ** 2))
+    lift = bump(height=1.0, width=10.0)
+    shell = ShellEnergy(mesh, MetricField(space.metric(p_true), np.full(mesh.n_faces, 0.2)))
+    shape = relax(shell, np.column_stack([mesh.points, lift(mesh.points)[0]]), tol=1e-10)
+    x = np.array(shape.x)
+    w = vertex_weights(mesh.points, mesh.faces)
+    x -= w @ x
+    _, _, vt = np.linalg.svd(x * np.sqrt(w)[:, None], full_matrices=False)
+    if np.linalg.det(vt) < 0:
+        vt[2] *= -1
+    x = x @ vt.T
+    if x[np.argmin(np.sum(mesh.points ** 2, 1)), 2] < np.median(x[:, 2]):
+        x = x @ np.diag([1.0, -1.0, -1.0])
+    g = np.linspace(-9.0, 9.0, 73)
+    gx, gy = np.meshgrid(g, g)
+    z = griddata(x[:, :2], x[:, 2], (gx, gy), method="cubic")
+    z = np.where(np.isfinite(z), z, griddata(x[:, :2], x[:, 2], (gx, gy), method="nearest"))
+    target = grid_target("relaxed bump-like design", g, g, z)
+    problem = DesignProblem(space, target, thickness=0.2)
+    lo, hi = 0.4786, 1.0
+    h = np.abs(target(space.node_xy)[0] - target(space.node_xy)[0].min()) / target.height
+    p0 = lo + (hi - lo) * (0.5 + 0.33 * np.clip(h, 0, 1))
+    result, cpu = _run(problem, p0, (lo, hi), 60)
+    err = result.p / p_true - 1
+    return ["| target | its height mm | gap RMS / height | max / height | lam error RMS (max) "
+            "| status it / relax | wall s | CPU s |", "|---|---|---|---|---|---|---|---|",
+            f"| relaxed shape of lam = 0.78 + 0.12 exp(-r^2/32) | {target.height:.3g} | "
+            f"{100 * result.rms_rel:.2f} % | {100 * result.max_rel:.2f} % | "
+            f"{100 * np.sqrt(np.mean(err ** 2)):.2f} % ({100 * np.abs(err).max():.2f} %) | "
+            f"{result.status} {result.nit} / {result.nfev} | {result.wall_time_s:.1f} | {cpu:.1f} |"]
+
+
 def case_dimples() -> list[str]:
     target = dimples(nx=2, ny=2, pitch=10.0, depth=1.0)
     return MONO_HEAD + _monodomain(target, [(1.25, 0.2, 4.0, 0.0, (0.4786, 1.0)),
@@ -205,6 +250,8 @@ CASES = {"sphere": ("design_validation sphere-cap recovery (azimuthal disk)", ca
          "bump": ("design_validation monodomain bump", case_bump),
          "dimples": ("design_validation monodomain 2x2 dimples", case_dimples),
          "bump_azimuthal": ("design_validation bump on an azimuthal disk", case_bump_azimuthal),
+         "reachable": ("design_validation monodomain inverse crime (a reachable target)",
+                       case_reachable),
          "timing": ("design_validation time per design iteration", case_timing)}
 
 

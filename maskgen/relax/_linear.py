@@ -1,17 +1,18 @@
 """Sparse linear solves for the Newton steps: a single-precision SuperLU factorisation in
 nested-dissection order, used as the preconditioner of double-precision CG.
 
-Why this combination (measured on the Hessians of a 20k-vertex sphere cap, bench/RESULTS.md
-"relax_scale linear algebra"):
+Why this combination (measured on the first projected Hessian of a 20k-vertex sphere
+cap, CPU s on a shared machine, bench/RESULTS.md "relax_scale linear algebra"):
 
 - **Ordering.**  scipy's SuperLU orders by minimum degree on ``A^T + A``; the sheet is
   planar, so a nested dissection of the reference mesh (``_ordering.py``) cuts the fill
-  by ~20 % and the factorisation time by ~25 %.  The order is computed once per
-  Hessian pattern and the matrix is permuted by one gather of its data.
-- **Single precision.**  A float32 factorisation takes ~55 % of the float64 time and
-  half the memory; CG in float64 preconditioned by it reaches a relative residual of
-  1e-10 in 3-7 iterations (one iteration, two triangular solves and a product, costs
-  ~1/40 of a factorisation at 20k vertices), so the Newton step is as accurate as a
+  from 44.5M to 39.5M entries and the float64 factorisation from 5.3 to 3.3 s.  The
+  order is computed once per Hessian pattern and the matrix is permuted by one
+  gather of its data.
+- **Single precision.**  The float32 factorisation takes 2.1 s and peaks at 764 MiB
+  against 1,078 (1,105 before); CG in float64 preconditioned by it reaches a relative
+  residual of 1e-10 in ~4 iterations (one iteration, two triangular solves and a
+  product, costs ~1/40 of a factorisation), so the Newton step is as accurate as a
   double-precision direct solve.  The pivots' signs (symmetric mode with diagonal
   pivots is an ``L D L^T``) give the inertia of the float32-rounded matrix: its
   smallest pivot is >= 1e-4 of the largest on these Hessians, far above float32
@@ -23,13 +24,13 @@ Why this combination (measured on the Hessians of a 20k-vertex sphere cap, bench
   again.  (scipy's SuperLU cannot reuse a symbolic analysis; the ordering is what a
   symbolic analysis would have saved.)
 
-Not chosen, measured on the same matrices: CHOLMOD's supernodal Cholesky (through
-scikit-sparse) was ~35 % faster again and used ~40 % of SuperLU's memory, but its
-Supernodal module is GPL-2+ (the rest of CHOLMOD is LGPL-2.1+), which an MIT package
-cannot require, and scikit-sparse builds only against a system SuiteSparse;
-cholespy (BSD, bundling CHOLMOD) is simplicial and re-analyses every matrix (slower
-than SuperLU here); pyamg's smoothed-aggregation CG needs hundreds of iterations on
-bending-dominated shell Hessians.
+Not chosen, measured on the same matrices: CHOLMOD's supernodal Cholesky through
+scikit-sparse (METIS order: 3.3 s with reference BLAS, 3.0 s reusing the symbolic
+analysis, 351 MiB) -- its Supernodal module is GPL-2+ (the rest of CHOLMOD is
+LGPL-2.1+), which an MIT package should not require, and scikit-sparse builds only
+against a system SuiteSparse; cholespy (BSD, bundling CHOLMOD, simplicial, re-analysing
+every matrix); pyamg's smoothed-aggregation CG (hundreds of iterations without the
+rigid-body modes, tens with them, on these bending-dominated Hessians).
 """
 from __future__ import annotations
 

@@ -7,8 +7,9 @@ two (George 1973, "Nested dissection of a regular finite element mesh"): number 
 half, then the other, then the separator; recurse in each half.  On a planar graph
 this gives O(n log n) fill against the O(n^1.5) or so of minimum-degree orderings
 that do not see the geometry.  Measured on a 20k-vertex sphere-cap Hessian:
-SuperLU fill 46.3M -> 36.2M entries and 3.9 -> 2.3 s CPU against scipy's
-``MMD_AT_PLUS_A`` (bench/RESULTS.md, "relax_scale linear algebra").
+SuperLU fill 44.5M -> 39.5M entries and 5.3 -> 3.3 CPU s against scipy's
+``MMD_AT_PLUS_A`` (bench/RESULTS.md, "relax_scale linear algebra"); METIS's order
+(through CHOLMOD, not a dependency) gives ~10 % less fill again.
 
 Each cut is a median split along the longer side of the part's bounding box; the
 separator is the vertices of one half with a neighbour (in the matrix graph) on the

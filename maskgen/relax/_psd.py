@@ -19,17 +19,21 @@ from __future__ import annotations
 import numpy as np
 
 
+#: Blocks per batched eigh: bounds the temporaries (eigenvectors, scaled copy, product)
+#: to a few MB instead of three more copies of all blocks (~200 MB at 20k vertices).
+CHUNK = 4096
+
+
 def clamp(blocks: np.ndarray, needed: np.ndarray | None = None) -> np.ndarray:
     """Project symmetric blocks ``(B, n, n)`` to PSD by clamping eigenvalues at 0.
 
     ``needed (B,) bool`` marks the blocks to project; the others are returned as they
     are (the caller knows them PSD).  Returns a new array.
     """
-    if needed is None:
-        w, v = np.linalg.eigh(blocks)
-        return np.matmul(v * np.maximum(w, 0.0)[:, None, :], v.transpose(0, 2, 1))
     out = np.array(blocks, dtype=np.float64, copy=True)
-    idx = np.flatnonzero(needed)
-    if len(idx):
-        out[idx] = clamp(out[idx])
+    idx = np.arange(len(out)) if needed is None else np.flatnonzero(needed)
+    for start in range(0, len(idx), CHUNK):
+        part = idx[start:start + CHUNK]
+        w, v = np.linalg.eigh(out[part])
+        out[part] = np.matmul(v * np.maximum(w, 0.0)[:, None, :], v.transpose(0, 2, 1))
     return out

@@ -113,12 +113,16 @@ def test_nested_dissection_is_a_permutation_with_less_fill(system):
     assert fill(order) < fill(rcm)
 
 
-def test_clamp_skips_the_blocks_not_needed_and_projects_the_rest():
+def test_clamp_skips_the_blocks_not_needed_and_projects_the_rest(monkeypatch):
+    monkeypatch.setattr(_psd, "CHUNK", 7)       # several batches, the last one partial
     rng = np.random.default_rng(7)
     a = rng.normal(size=(40, 9, 9))
     blocks = a + a.transpose(0, 2, 1)
     full = _psd.clamp(blocks)
     assert np.linalg.eigvalsh(full).min() > -1e-12 * np.abs(blocks).max()
+    w, v = np.linalg.eigh(blocks)                # one batch, by hand
+    np.testing.assert_allclose(full, (v * np.maximum(w, 0)[:, None, :]) @ v.transpose(0, 2, 1),
+                               atol=1e-13 * np.abs(blocks).max())
     needed = np.arange(40) % 2 == 0
     part = _psd.clamp(blocks, needed)
     np.testing.assert_array_equal(part[~needed], blocks[~needed])

@@ -1,0 +1,458 @@
+"""Relaxer scale: time and memory against mesh size, and the linear algebra's floor.
+
+``python bench/relax_scale.py [N ...]``   sphere caps (``disk sphere --radius 10
+                                        --curvature-radius 7``, t = 0.2 mm, tol 1e-8, the
+                                        scene of ``relax_tradeoff.py big``) of about N
+                                        vertices (default 1k, 5k, 10k, 20k, 50k), each in a
+                                        fresh process: Newton iterations, factorisations,
+                                        wall and CPU time of the relaxation, peak RSS, the
+                                        time of one sparse factorisation of the first
+                                        Hessian by the solver in use (the floor) and the
+                                        time per iteration / floor;
+``python bench/relax_scale.py startup``  start-up of `maskgen relax` and its imports;
+``python bench/relax_scale.py psd N S``  the element PSD projection variants: time on an
+                                        N-vertex cap, Newton iterations from a flat cone
+                                        over S seeds;
+``python bench/relax_scale.py linalg N [NAME...]``  the candidates for the linear algebra on the same
+                                        Hessians of an N-vertex cap (projected at the
+                                        start, true near the end), each in a fresh process:
+                                        SuperLU (scipy's ordering / nested dissection,
+                                        float64 / float32 + CG), and where installed
+                                        CHOLMOD (scikit-sparse), cholespy and pyamg.
+
+Each appends a dated section to bench/RESULTS.md.  Not collected by pytest.
+"""
+from __future__ import annotations
+
+import datetime
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+SIZES = (1000, 5000, 10000, 20000, 50000)
+#: element size (mm) that gives ~20k vertices on the 10 mm cap (measured: 20,282)
+H_20K = 0.134
+HESSIANS = Path("/tmp/maskgen_relax_scale")
+
+
+def _header(title: str) -> str:
+    return (f"\n## {title} ({datetime.date.today().isoformat()}, {platform.machine()}, "
+            f"{os.cpu_count()} cores, python {platform.python_version()})\n")
+
+
+def _append(text: str) -> None:
+    """One write per section: other benches append to the same file meanwhile."""
+    print(text, flush=True)
+    with open(Path(__file__).with_name("RESULTS.md"), "a") as fh:
+        fh.write(text)
+
+
+class _Section:
+    """Rows printed as they come, the whole section appended at the end."""
+
+    def __init__(self, head: str) -> None:
+        self.parts = [head]
+        print(head, flush=True)
+
+    def add(self, row: str) -> None:
+        self.parts.append(row)
+        print(row, end="", flush=True)
+
+    def write(self) -> None:
+        with open(Path(__file__).with_name("RESULTS.md"), "a") as fh:
+            fh.write("".join(self.parts))
+
+
+def _peak_rss_mib() -> float:
+    """This process's peak RSS, MiB (VmHWM: unlike ru_maxrss it is not inherited
+    from the parent across fork + exec)."""
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def _load() -> str:
+    return f"{os.getloadavg()[0]:.1f}"
+
+
+def _scene(n_target: int):
+    from maskgen import disk
+    from maskgen.scenes import disk_scene
+
+    h = H_20K * np.sqrt(20282 / n_target)
+    d = disk.design(disk.SphereCap(curvature_radius=7.0), 10.0)
+    return disk_scene(d, thickness=0.2, element_size=float(h)), float(h)
+
+
+def _timed(fn):
+    wall, cpu = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - wall, time.process_time() - cpu
+
+
+def _floor(energy, x, points, single: bool, nd: bool):
+    """Wall and CPU s of one factorisation of the projected Hessian at ``x``, as relax does it."""
+    from maskgen.relax._linear import NewtonLinearSolver
+    from maskgen.relax.energy import HessianProjection
+    from maskgen.relax.solver import pinned_dofs
+
+    hess = energy.hessian(x, HessianProjection.CLAMP)
+    linear = NewtonLinearSolver(x.size, pinned_dofs(x, points), points=points if nd else None,
+                                single=single)
+    hess = hess.tocsr()
+    hess.sort_indices()
+    _, order_wall, _ = _timed(lambda: linear._masks(hess))
+    mat = linear._prepare(hess, 1e-10 * float(np.mean(np.abs(hess.diagonal()))))
+    _, wall, cpu = _timed(lambda: linear._factorise(mat, np.float32 if single else np.float64))
+    return wall, cpu, order_wall
+
+
+def one(n_target: int) -> dict:
+    """One size in this process (the parent reads the JSON line)."""
+    from maskgen.relax import ShellEnergy, relax
+
+    (sc, h), scene_wall, _ = _timed(lambda: _scene(n_target))
+    energy = ShellEnergy(sc.mesh, sc.metric)
+    r, wall, cpu = _timed(lambda: relax(energy, sc.seed, tol=1e-8, max_iter=300))
+    rss = _peak_rss_mib()
+    f_wall, f_cpu, order_wall = _floor(energy, sc.seed, sc.mesh.points, True, True)
+    old_wall, old_cpu, _ = _floor(energy, sc.seed, sc.mesh.points, False, False)
+    return dict(h=h, vertices=sc.mesh.n_vertices, nit=r.nit, factorisations=r.factorisations,
+                status=r.status.value, scene_s=scene_wall, wall=wall, cpu=cpu, rss_mib=rss,
+                floor_wall=f_wall, floor_cpu=f_cpu, order_s=order_wall, old_floor_wall=old_wall,
+                old_floor_cpu=old_cpu)
+
+
+def _child(args: list[str], timeout: float = 900) -> dict | None:
+    proc = subprocess.run([sys.executable, __file__, *args], capture_output=True, text=True,
+                          timeout=timeout)
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
+    if proc.returncode or not lines:
+        print(proc.stderr[-2000:], file=sys.stderr)
+        return None
+    return json.loads(lines[-1])
+
+
+def scale(sizes=SIZES) -> None:
+    head = ("| vertices | element mm | iterations | factorisations | relax wall s | relax CPU s "
+            "| peak RSS MiB | floor wall / CPU s | per iteration / floor (wall, CPU) "
+            "| old floor (f64, scipy order) wall / CPU s | scene s | load |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|")
+    out = _Section(_header("relax_scale") + "Command: `python bench/relax_scale.py` (sizes as "
+            "arguments). Sphere cap of `maskgen disk sphere --radius 10 --curvature-radius 7`, "
+            "t = 0.2 mm, tol 1e-8, started from the forward isometry, `relax()` alone (meshing "
+            "and metric are 'scene s'); each size in a fresh process. Floor: one factorisation "
+            "of the first (projected) Hessian as relax does it (float32 SuperLU in "
+            "nested-dissection order, the ordering excluded); old floor: float64 SuperLU in "
+            "scipy's MMD_AT_PLUS_A order (before issue 11 item 5). Peak RSS is the process's "
+            "(imports and the scene included). The machine was shared with other jobs: load = "
+            "1-minute load average at the end of the row; CPU s is the steadier figure.\n\n"
+            f"{head}\n")
+    for n in sizes:
+        row = _child(["--one", str(n)])
+        if row is None:
+            out.add(f"| ~{n} | failed (see stderr) |\n")
+            continue
+        per_w = row["wall"] / max(row["nit"], 1) / row["floor_wall"]
+        per_c = row["cpu"] / max(row["nit"], 1) / row["floor_cpu"]
+        out.add(f"| {row['vertices']} | {row['h']:.3f} | {row['nit']} | {row['factorisations']} | "
+                f"{row['wall']:.2f} | {row['cpu']:.2f} | {row['rss_mib']:.0f} | "
+                f"{row['floor_wall']:.2f} / {row['floor_cpu']:.2f} | {per_w:.2f}, {per_c:.2f} | "
+                f"{row['old_floor_wall']:.2f} / {row['old_floor_cpu']:.2f} | {row['scene_s']:.1f} "
+                f"| {_load()} |\n")
+    out.write()
+
+
+# ----------------------------------------------------------------- linear algebra
+def save_hessians(n_target: int) -> Path:
+    """The first projected and the first true Hessian of a relaxation (as factorised)."""
+    import maskgen.relax._linear as lin
+    from maskgen.relax import ShellEnergy, relax
+
+    path = HESSIANS / f"cap{n_target}.npz"
+    if path.exists():
+        return path
+    HESSIANS.mkdir(exist_ok=True)
+    sc, _ = _scene(n_target)
+    saved = {}
+    original = lin.NewtonLinearSolver.solve
+
+    def solve(self, h, rhs, shift=0.0, *, inertia=True):
+        kind = "true" if inertia else "proj"
+        if kind not in saved:
+            saved[kind] = (self._prepare(h, shift), np.asarray(rhs, dtype=np.float64))
+        return original(self, h, rhs, shift, inertia=inertia)
+
+    lin.NewtonLinearSolver.solve = solve
+    try:
+        relax(ShellEnergy(sc.mesh, sc.metric), sc.seed, tol=1e-8, max_iter=300)
+    finally:
+        lin.NewtonLinearSolver.solve = original
+    arrays = {"points": sc.mesh.points}
+    for kind, (m, rhs) in saved.items():
+        m = m.tocsr()
+        arrays.update({f"{kind}_data": m.data, f"{kind}_indices": m.indices,
+                       f"{kind}_indptr": m.indptr, f"{kind}_rhs": rhs})
+    np.savez(path, **arrays)
+    return path
+
+
+def _matrix(path: str, kind: str):
+    import scipy.sparse as sp
+
+    f = np.load(path)
+    n = len(f[f"{kind}_indptr"]) - 1
+    a = sp.csr_matrix((f[f"{kind}_data"], f[f"{kind}_indices"], f[f"{kind}_indptr"]), shape=(n, n))
+    return a, f[f"{kind}_rhs"], f["points"]
+
+
+def candidate(name: str, path: str, kind: str) -> dict:
+    """One candidate on one saved Hessian in this process: factorisation (or set-up) and
+    solve time, fill, relative residual, peak RSS."""
+    import scipy.sparse.linalg as sla
+
+    from maskgen.relax._ordering import dof_permutation, nested_dissection, vertex_graph
+
+    a, b, points = _matrix(path, kind)
+    n = a.shape[0]
+    rss0 = _peak_rss_mib()
+    out = dict(name=name, n=n)
+
+    def residual(x):
+        return float(np.linalg.norm(a @ x - b) / np.linalg.norm(b))
+
+    if name.startswith("superlu"):
+        _, order, dtype = name.split("-")
+        csc, spec, perm = a.tocsc(), "MMD_AT_PLUS_A", None
+        if order == "nd":
+            (perm, ), out["order_s"], _ = _timed(lambda: (dof_permutation(nested_dissection(
+                points, vertex_graph(a.indptr, a.indices, n // 3))), ))
+            csc, spec = a[perm][:, perm].tocsc(), "NATURAL"
+        csc = csc.astype(np.float32 if dtype == "f32" else np.float64)
+        lu, out["fact_wall"], out["fact_cpu"] = _timed(lambda: sla.splu(
+            csc, permc_spec=spec, diag_pivot_thresh=0.0, options=dict(SymmetricMode=True)))
+        out["fill"] = int(lu.L.nnz + lu.U.nnz)
+        bp = b if perm is None else b[perm]
+        ap = a if perm is None else a[perm][:, perm]
+
+        def solve():
+            if dtype == "f64":
+                return lu.solve(bp), 0
+            from maskgen.relax._linear import NewtonLinearSolver
+
+            s = NewtonLinearSolver(n, np.zeros(0, np.int64))
+            s._structure = (None, None, None, None, None)
+            return s._pcg((lu, np.float32), ap.tocsr(), bp, 1e-10, 100)
+        (x, its), out["solve_wall"], _ = _timed(solve)
+        out["cg_iterations"] = its
+        xx = np.empty(n)
+        if perm is None:
+            xx = x
+        else:
+            xx[perm] = x
+        out["residual"] = residual(xx)
+    elif name.startswith("cholmod"):
+        from sksparse.cholmod import analyze
+
+        _, ordering = name.split("-")
+        csc = a.tocsc()
+        factor, out["analyse_wall"], _ = _timed(lambda: analyze(csc, mode="supernodal",
+                                                                ordering_method=ordering))
+        _, out["fact_wall"], out["fact_cpu"] = _timed(lambda: factor.cholesky_inplace(csc))
+        # symbolic analysis reused: a second numeric factorisation of the same pattern
+        _, out["refact_wall"], out["refact_cpu"] = _timed(lambda: factor.cholesky_inplace(csc))
+        x, out["solve_wall"], _ = _timed(lambda: factor(b))
+        out["residual"] = residual(x)
+    elif name == "cholespy":
+        from cholespy import CholeskySolverD, MatrixType
+
+        csc = a.tocsc()
+        solver, out["fact_wall"], out["fact_cpu"] = _timed(lambda: CholeskySolverD(
+            n, csc.indptr.astype(np.int32), csc.indices.astype(np.int32), csc.data, MatrixType.CSC))
+        x = np.zeros(n)
+        _, out["solve_wall"], _ = _timed(lambda: solver.solve(b, x))
+        out["residual"] = residual(x)
+    elif name == "pyamg":
+        import pyamg
+
+        bsr = a.tobsr(blocksize=(3, 3))
+        p3 = np.column_stack([points[:, :2], np.zeros(len(points))])
+        modes = np.zeros((n, 6))     # rigid-body modes of the flat sheet
+        for k in range(3):
+            modes[k::3, k] = 1
+        for k, (i, j) in enumerate([(0, 1), (1, 2), (2, 0)]):
+            modes[i::3, 3 + k], modes[j::3, 3 + k] = -p3[:, j], p3[:, i]
+        ml, out["fact_wall"], out["fact_cpu"] = _timed(lambda: pyamg.smoothed_aggregation_solver(
+            bsr, B=modes, symmetry="symmetric", max_coarse=1000))
+        res: list = []
+        x, out["solve_wall"], _ = _timed(lambda: ml.solve(b, tol=1e-8, accel="cg", maxiter=400,
+                                                          residuals=res))
+        out["cg_iterations"] = len(res)
+        out["residual"] = residual(x)
+    out["rss_mib"] = _peak_rss_mib()
+    out["rss_before_mib"] = rss0
+    return out
+
+
+CANDIDATES = ("superlu-mmd-f64", "superlu-nd-f64", "superlu-nd-f32", "cholmod-amd",
+              "cholmod-metis", "cholespy", "pyamg")
+#: on the (less well conditioned) true Hessian: the old and new solver and the best other
+TRUE_CANDIDATES = ("superlu-mmd-f64", "superlu-nd-f32", "cholmod-metis")
+
+
+def linalg(n_target: int = 20000, only: tuple[str, ...] = ()) -> None:
+    path = save_hessians(n_target)
+    head = ("| Hessian | candidate | factorisation wall / CPU s | reused-analysis refactorisation "
+            "wall / CPU s | solve wall s (CG its) | fill (L+U entries) | residual | RSS MiB "
+            "(matrix loaded -> peak) |\n|---|---|---|---|---|---|---|---|")
+    out = _Section(_header("relax_scale linear algebra") + "Command: `python bench/relax_scale.py "
+            f"linalg {n_target}`. The first projected and the first true Hessian (+ shift, "
+            f"pinned DOFs as identity rows) of the ~{n_target}-vertex sphere cap, saved once to "
+            f"{path} and loaded by a fresh process per candidate. superlu-ORDER-PRECISION: "
+            "scipy's splu in symmetric mode with diagonal pivots (mmd = scipy's MMD_AT_PLUS_A, "
+            "nd = maskgen.relax._ordering's nested dissection, f32 = float32 factors + float64 "
+            "CG to 1e-10); cholmod-ORDERING: scikit-sparse 0.4.16 on Debian's SuiteSparse 5.12 "
+            "(reference BLAS), supernodal; cholespy 2.2.0 (CHOLMOD simplicial, METIS "
+            "nested dissection, re-analysed per matrix); pyamg 5.4.1 smoothed aggregation with "
+            "the six rigid-body modes, CG to 1e-8. Candidates not installed are skipped. "
+            f"Machine shared with other jobs (load {_load()} at the start).\n\n{head}\n")
+    for kind in ("proj", "true"):
+        for name in CANDIDATES if kind == "proj" else TRUE_CANDIDATES:
+            if only and name not in only:
+                continue
+            r = _child(["--candidate", name, str(path), kind])
+            if r is None:
+                out.add(f"| {kind} | {name} | not available or failed |  |  |  |  |  |\n")
+                continue
+
+            def f(key, fmt="{:.2f}"):
+                return fmt.format(r[key]) if key in r else "-"
+            its = f" ({r['cg_iterations']})" if r.get("cg_iterations") else ""
+            out.add(f"| {kind} {r['n'] // 3} vertices | {name} | {f('fact_wall')} / {f('fact_cpu')} | "
+                    f"{f('refact_wall')} / {f('refact_cpu')} | {f('solve_wall', '{:.3f}')}{its} | "
+                    f"{f('fill', '{:,}')} | {f('residual', '{:.1e}')} | "
+                    f"{r['rss_before_mib']:.0f} -> {r['rss_mib']:.0f} |\n")
+    out.write()
+
+
+# ----------------------------------------------------------------- PSD projection
+def _relative_clamp(blocks, needed=None, *, clamp):
+    """The dropped variant: clamp in coordinates relative to each element's first vertex."""
+    out = np.array(blocks, dtype=np.float64, copy=True)
+    idx = np.arange(len(out)) if needed is None else np.flatnonzero(needed)
+    if len(idx) == 0:
+        return out
+    m = out.shape[1] - 3
+    rel = clamp(out[idx, 3:, 3:])
+    col = -rel.reshape(len(idx), m, m // 3, 3).sum(axis=2)
+    full = np.empty((len(idx), m + 3, m + 3))
+    full[:, 3:, 3:], full[:, 3:, :3], full[:, :3, 3:] = rel, col, col.transpose(0, 2, 1)
+    full[:, :3, :3] = -col.reshape(len(idx), m // 3, 3, 3).sum(axis=1)
+    out[idx] = full
+    return out
+
+
+def psd(n_target: int = 20000, seeds: int = 2) -> None:
+    """Projected-Hessian evaluation time per variant on the cap, and Newton iterations
+    from a flat start on the cone (where the projected phase matters)."""
+    import maskgen.relax._psd as psd_mod
+    from maskgen.patterns import cone
+    from maskgen.relax import HessianProjection, ShellEnergy, relax
+    from maskgen.relax.mesh import mesh_layout
+    from maskgen.relax.metric import onoff_metric
+
+    original = psd_mod.clamp
+    variants = {
+        "all blocks, 9x9 / 12x12 eigh (before)": lambda b, needed=None: original(b),
+        "compressed faces only (kept)": original,
+        "relative coordinates, 6x6 / 9x9 (dropped)":
+            lambda b, needed=None: _relative_clamp(b, needed, clamp=original),
+    }
+    sc, _ = _scene(n_target)
+    energy = ShellEnergy(sc.mesh, sc.metric)
+    x = sc.seed + 1e-4 * 20 * np.random.default_rng(0).standard_normal(sc.seed.shape) * [0, 0, 1]
+    rows = []
+    for name, fn in variants.items():
+        psd_mod.clamp = fn
+        _, wall, cpu = _timed(lambda: energy.hessian(x, HessianProjection.CLAMP))
+        _, wall0, cpu0 = _timed(lambda: energy.hessian(x, HessianProjection.NONE))
+        rows.append(f"| {name} | {sc.mesh.n_vertices} | {cpu:.2f} | {cpu0:.2f} |")
+    lay = cone(lam_par=0.8, size=20)
+    mesh = mesh_layout(lay, size=0.625)
+    cone_energy = ShellEnergy(mesh, onoff_metric(mesh, lay, 0.2))
+    flat = np.column_stack([mesh.points, np.zeros(mesh.n_vertices)])
+    its = {name: [] for name in variants}
+    for seed in range(seeds):
+        for name, fn in variants.items():
+            psd_mod.clamp = fn
+            r = relax(cone_energy, flat, tol=1e-8, max_iter=400, seed=seed)
+            its[name].append(f"{r.nit} ({r.factorisations})")
+    psd_mod.clamp = original
+    _append(_header("relax_scale PSD projection") + f"Command: `python bench/relax_scale.py psd "
+            f"{n_target} {seeds}`. Projected Hessian of the ~{n_target}-vertex cap at its "
+            "forward-isometry seed (+ the solver's out-of-plane noise): CPU s of "
+            "`energy.hessian(x, CLAMP)` against the unprojected one, per projection variant; "
+            f"Newton iterations (factorisations) from a flat start on the cone (lam 0.8, 20 mm, "
+            f"{mesh.n_vertices} vertices, t = 0.2 mm), perturbation seeds 0..{seeds - 1}. "
+            f"Load {_load()}.\n\n| variant | vertices | projected Hessian CPU s | unprojected CPU s |"
+            "\n|---|---|---|---|\n" + "\n".join(rows) + "\n\n| variant | cone from flat: "
+            "iterations (factorisations) per seed |\n|---|---|\n"
+            + "\n".join(f"| {k} | {', '.join(v)} |" for k, v in its.items()) + "\n")
+
+
+# ----------------------------------------------------------------- start-up
+STARTUP = {
+    "`maskgen relax --help`": ["-c", "import sys; sys.argv = ['maskgen', 'relax', '--help']; "
+                                     "from maskgen.cli.main import main; main()"],
+    "imports of a layout relax (cli.main, cli.relax, scenes, relax)":
+        ["-c", "import maskgen.cli.main, maskgen.cli.relax, maskgen.scenes, maskgen.relax"],
+    "imports of a disk relax (the above + disk, cli.disk)":
+        ["-c", "import maskgen.cli.main, maskgen.cli.relax, maskgen.scenes, maskgen.relax, "
+               "maskgen.disk, maskgen.cli.disk"],
+    "python alone": ["-c", "pass"],
+}
+
+
+def startup(repeats: int = 5) -> None:
+    """Fresh interpreters: best wall and CPU (user + sys of the child) of ``repeats``."""
+    rows = []
+    for name, args in STARTUP.items():
+        best_wall, best_cpu = float("inf"), float("inf")
+        for _ in range(repeats):
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            wall = time.perf_counter()
+            subprocess.run([sys.executable, *args], capture_output=True, check=True)
+            wall = time.perf_counter() - wall
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+            best_wall, best_cpu = min(best_wall, wall), min(best_cpu, cpu)
+        rows.append(f"| {name} | {best_wall:.2f} | {best_cpu:.2f} |")
+    _append(_header("relax_scale start-up") + f"Command: `python bench/relax_scale.py startup`. "
+            f"Fresh `python` processes, best of {repeats}: wall s and CPU s (user + sys). Load "
+            f"{_load()} (shared machine: wall is inflated, CPU is the figure).\n\n"
+            "| what | wall s | CPU s |\n|---|---|---|\n" + "\n".join(rows) + "\n")
+
+
+if __name__ == "__main__":
+    argv = sys.argv[1:]
+    if argv[:1] == ["--one"]:
+        print(json.dumps(one(int(argv[1]))))
+    elif argv[:1] == ["--candidate"]:
+        print(json.dumps(candidate(argv[1], argv[2], argv[3])))
+    elif argv[:1] == ["startup"]:
+        startup()
+    elif argv[:1] == ["psd"]:
+        psd(*(int(a) for a in argv[1:3]))
+    elif argv[:1] == ["linalg"]:
+        linalg(int(argv[1]) if len(argv) > 1 else 20000, tuple(argv[2:]))
+    else:
+        scale(tuple(int(a) for a in argv) or SIZES)

@@ -16,7 +16,8 @@
 ``python bench/relax_tradeoff.py big``        one ~20k-vertex sphere cap;
 ``python bench/relax_tradeoff.py valence``    the sphere cap from a mesh with and without
                                              its valence-8 vertex;
-``python bench/relax_tradeoff.py softmode``   the Gaussian bump's departure from its design.
+``python bench/relax_tradeoff.py softmode``   the Gaussian bump's departure from its design;
+``python bench/relax_tradeoff.py freeedge``   the free-edge faces' bending scaled by 0, 1, 3.
 
 Each appends a dated section to bench/RESULTS.md.
 """
@@ -242,6 +243,42 @@ def valence(levels: int = 3, t_rel: float = 0.1) -> None:
             "interior valence | level 0 | level 1 |\n|---|---|---|---|\n" + "\n".join(rows) + "\n")
 
 
+def freeedge(levels: int = 3, t_rel: float = 0.02) -> None:
+    """Is the free-edge bending form what limits the rim?  The bending coefficients of
+    the faces with a free edge scaled by 0, 1 and 3: discretisation error of the sphere
+    cap against the finest level of the same variant."""
+    from maskgen.relax import _bending
+
+    d = dict(_disk_targets())["sphere cap"]
+    h0, meshes = _nested_meshes(d, levels)
+    original = _bending.quadratic_form
+    rows = []
+    for scale in (0.0, 1.0, 3.0):
+        def scaled(points, faces, abar, topo, *args, _scale=scale, **kwargs):
+            k = original(points, faces, abar, topo, *args, **kwargs)
+            k[(topo.face_hinge < 0).any(axis=1)] *= _scale
+            return k
+
+        _bending.quadratic_form = scaled
+        try:
+            xs = []
+            for k, mesh in enumerate(meshes):
+                sc = disk_scene(d, thickness=t_rel * d.radius, element_size=h0 / 2 ** k, mesh=mesh)
+                xs.append(relax(ShellEnergy(mesh, sc.metric), sc.seed, tol=1e-10, max_iter=400).x)
+        finally:
+            _bending.quadratic_form = original
+        n0 = meshes[0].n_vertices
+        disc = [100 * shape_error(x[:n0], xs[-1][:n0], d.radius).max_mm / d.radius for x in xs[:-1]]
+        rows.append(f"| {scale:g} | " + " / ".join(f"{e:.3g}" for e in disc) + " |")
+        print(rows[-1], flush=True)
+    _append(_header("relax_tradeoff freeedge") + "Command: `python bench/relax_tradeoff.py freeedge`. "
+            f"Sphere cap, t/R = {t_rel}, nested levels {' / '.join(str(m.n_vertices) for m in meshes)}"
+            " vertices; the bending coefficients of every face with a free edge multiplied by a "
+            "factor; largest distance from that variant's finest solution, % of R, per level.\n\n"
+            "| free-edge face bending x | discretisation error % |\n|---|---|\n"
+            + "\n".join(rows) + "\n")
+
+
 def softmode() -> None:
     """Why the Gaussian bump leaves its design: energies of the design (the seed) and of
     the relaxed sheet, and the rim's displacement by azimuthal mode."""
@@ -317,4 +354,4 @@ if __name__ == "__main__":
         t_rel = tuple(float(v) for v in os.environ.get("T_REL", "0.0025,0.02").split(","))
         {"accuracy": lambda: accuracy(only=tuple(sys.argv[2:]), thicknesses=t_rel), "big": big,
          "thickness": thickness, "valence": valence,
-         "softmode": softmode}[mode]()
+         "softmode": softmode, "freeedge": freeedge}[mode]()

@@ -56,13 +56,14 @@ def test_a_curve_through_the_defect_is_refused():
 def test_cli_snap_director_to_files_that_pass_check(tmp_path):
     points = " ".join(f"{x:.5f},{y:.5f}" for x, y in RING[:-1])
     runner = CliRunner()
-    outs = [tmp_path / f"a.{e}" for e in ("svg", "gds", "dxf")]
+    outs = [tmp_path / f"a.{e}" for e in ("svg", "gds", "dxf", "png")]
     r = runner.invoke(cli, ["snap", "--director", "azimuthal", "--points", points, "--closed",
                             "--sheet=-8,-8,8,8", "--tooth", "0.5", "--lambda", "0.8",
                             *sum((["--out", str(p)] for p in outs), [])])
     assert r.exit_code == 0, r.output
     assert "max_deviation_mm" in r.output
-    for p in outs:
+    assert all(p.stat().st_size > 0 for p in outs)
+    for p in outs[:3]:  # the formats check reads back
         r = runner.invoke(cli, ["check", str(p)])
         assert r.exit_code == 0 and "director azimuthal" in r.output, r.output
     r = runner.invoke(cli, ["snap", "--director", "spiral:x", "--points", points])

@@ -41,10 +41,31 @@ class SnapResult:
     max_deviation_mm: float
     closed: bool
     stations: int
+    #: vertices of the curve the stations were placed on (after :func:`_simplified`)
+    curve_points: int = 0
+    #: how far that curve may stray from the one given, mm
+    simplify_tolerance_mm: float = 0.0
 
 
 #: Most zig-zag teeth along a snapped curve (the bi-strip's cap).
 MAX_TEETH = 10_000
+#: The curve is simplified to this fraction of the tooth before stations are placed: the
+#: zig-zag depends on it only at the tooth's scale (teeth with a leg under ``min_leg``
+#: = 5 % of the chord are not even built), while every vertex kept costs a pass of the
+#: walk and of the deviation's measure (a 1e5-point curve took 48 s of CPU).
+SIMPLIFY_FRACTION = 0.01
+
+
+def _simplified(curve: np.ndarray, tolerance: float, closed: bool) -> np.ndarray:
+    """``curve (N, 2)`` with the vertices it can spare within ``tolerance`` mm removed
+    (Douglas-Peucker, topology kept: a simple curve stays simple; the ends stay)."""
+    if len(curve) <= 3:
+        return curve
+    line = shapely.simplify(LineString(curve), tolerance, preserve_topology=True)
+    out = np.asarray(line.coords, dtype=float)
+    if len(out) < (4 if closed else 2) or not line.is_valid:
+        return curve
+    return out
 
 
 def _stations(curve: np.ndarray, tooth: float, corner_deg: float, closed: bool) -> np.ndarray:
@@ -197,10 +218,14 @@ def snap_polyline(points: Sequence[Sequence[float]], *, lam_par: float, nu: floa
         from rounding noise, can make the interface touch itself.  The deviation grows
         by at most ``min_leg`` of a tooth.
     """
+    from maskgen.patterns._distance import hausdorff_mm
+
     material = Material(lam_par, nu)
     curve, tooth, closed = _checked_curve(points, tooth, closed)
     dirs = material.compatible_directions()
-    stations = _stations(curve, tooth, corner_deg, closed)
+    tolerance = SIMPLIFY_FRACTION * tooth
+    work = _simplified(curve, tolerance, closed)
+    stations = _stations(work, tooth, corner_deg, closed)
     if len(stations) < 2:
         raise GeometryError("the interface curve is too short to snap")
     if closed and len(stations) > 3:
@@ -210,7 +235,6 @@ def snap_polyline(points: Sequence[Sequence[float]], *, lam_par: float, nu: floa
         ring = stations[:-1]
         start = (k + 1) % len(ring)
         stations = np.vstack([ring[start:], ring[:start], ring[start:start + 1]])
-    target = LineString(curve)
     best = None
     for shift in (False, True):
         st = stations.copy()
@@ -232,7 +256,8 @@ def snap_polyline(points: Sequence[Sequence[float]], *, lam_par: float, nu: floa
         zz = _merge_collinear(_zigzag(st, dirs, min_leg)[0])
         if closed:
             zz[-1] = zz[0]
-        dev = float(shapely.hausdorff_distance(LineString(zz), target))
+        # judged against the simplified curve (within the tolerance of the given one)
+        dev = hausdorff_mm(zz, work)
         # a zig-zag that crosses itself is no interface: prefer a simple one
         score = (not LineString(zz).is_simple, dev)
         if best is None or score < best[0]:
@@ -240,7 +265,10 @@ def snap_polyline(points: Sequence[Sequence[float]], *, lam_par: float, nu: floa
     _, zz, dev = best
     if closed:
         zz[-1] = zz[0]
-    return SnapResult(points=zz, max_deviation_mm=dev, closed=closed, stations=len(stations))
+    if len(work) < len(curve):  # the deviation reported is from the curve as given
+        dev = hausdorff_mm(zz, curve)
+    return SnapResult(points=zz, max_deviation_mm=dev, closed=closed, stations=len(stations),
+                      curve_points=len(work), simplify_tolerance_mm=tolerance)
 
 
 def snap(points: Sequence[Sequence[float]], *, lam_par: float = 0.9, nu: float = 0.5,
@@ -355,8 +383,15 @@ def snap(points: Sequence[Sequence[float]], *, lam_par: float = 0.9, nu: float =
         "omega_deg": math.degrees(material.cone_deficit_rad),
     }
     if field is None:
+        notes = ()
+        if result.curve_points < len(curve):
+            notes = (f"curve simplified from {len(curve)} to {result.curve_points} points within "
+                     f"{result.simplify_tolerance_mm:.3g} mm ({SIMPLIFY_FRACTION:.0%} of the tooth) "
+                     "before snapping; the deviation is from the curve as given",)
+        params["simplify_tolerance_mm"] = result.simplify_tolerance_mm
+        predictions["curve_points_snapped"] = result.curve_points
         return Layout(name="snap", sheet=sheet, lit=lit, material=material, params=params,
-                      predictions=predictions, tips=find_tips(lit, sheet, material))
+                      predictions=predictions, tips=find_tips(lit, sheet, material), notes=notes)
     from maskgen.layout import Tip
     from maskgen.patterns.snap_director import joint_tips
 

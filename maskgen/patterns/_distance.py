@@ -1,0 +1,39 @@
+"""Hausdorff distance between polylines in O((N + M) log(N + M)).
+
+``shapely.hausdorff_distance`` (GEOS's discrete Hausdorff distance: the largest
+distance from a vertex of either line to the other line) compares every vertex with
+every segment: a 1e5-point curve against its 5,000-vertex zig-zag took 48 s of CPU.
+The same quantity is found here with a spatial index over each line's segments.
+"""
+from __future__ import annotations
+
+import numpy as np
+import shapely
+
+
+def _segments(points: np.ndarray) -> np.ndarray:
+    """``(N - 1,)`` shapely segments of a polyline ``points (N, 2) float64`` (zero-length
+    segments dropped unless the line is a single point)."""
+    starts, ends = points[:-1], points[1:]
+    keep = np.any(starts != ends, axis=1)
+    if not keep.any():
+        return shapely.points(points[:1])
+    pairs = np.stack([starts[keep], ends[keep]], axis=1)  # (S, 2, 2)
+    return shapely.linestrings(pairs)
+
+
+def _farthest(from_points: np.ndarray, to_points: np.ndarray) -> float:
+    """Largest distance from a vertex of ``from_points`` to the polyline ``to_points``."""
+    tree = shapely.STRtree(_segments(to_points))
+    _, distance = tree.query_nearest(shapely.points(from_points), return_distance=True,
+                                     all_matches=False)
+    return float(np.max(distance)) if len(distance) else 0.0
+
+
+def hausdorff_mm(a: np.ndarray, b: np.ndarray) -> float:
+    """Discrete Hausdorff distance between polylines ``a (N, 2)`` and ``b (M, 2)`` (mm):
+    the largest distance from a vertex of one to the other line, as
+    ``shapely.hausdorff_distance(LineString(a), LineString(b))`` returns."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    return max(_farthest(a, b), _farthest(b, a))

@@ -132,7 +132,7 @@ def one(n_target: int) -> dict:
                 old_floor_cpu=old_cpu)
 
 
-def _child(args: list[str], timeout: float = 900) -> dict | None:
+def _child(args: list[str], timeout: float = 3600) -> dict | None:
     proc = subprocess.run([sys.executable, __file__, *args], capture_output=True, text=True,
                           timeout=timeout)
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]

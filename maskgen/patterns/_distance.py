@@ -22,12 +22,21 @@ def _segments(points: np.ndarray) -> np.ndarray:
     return shapely.linestrings(pairs)
 
 
+#: Vertices or segments made into shapely geometries at once (~200 B each): a 1e6-point
+#: curve is measured in pieces, not as a million geometries side by side.
+CHUNK = 65_536
+
+
 def _farthest(from_points: np.ndarray, to_points: np.ndarray) -> float:
     """Largest distance from a vertex of ``from_points`` to the polyline ``to_points``."""
-    tree = shapely.STRtree(_segments(to_points))
-    _, distance = tree.query_nearest(shapely.points(from_points), return_distance=True,
-                                     all_matches=False)
-    return float(np.max(distance)) if len(distance) else 0.0
+    nearest = np.full(len(from_points), np.inf)
+    for i in range(0, max(len(to_points) - 1, 1), CHUNK):
+        tree = shapely.STRtree(_segments(to_points[i:i + CHUNK + 1]))  # pieces share a vertex
+        for j in range(0, len(from_points), CHUNK):
+            index, distance = tree.query_nearest(shapely.points(from_points[j:j + CHUNK]),
+                                                 return_distance=True, all_matches=False)
+            np.minimum.at(nearest, j + index[0], distance)
+    return float(nearest.max()) if len(nearest) else 0.0
 
 
 def hausdorff_mm(a: np.ndarray, b: np.ndarray) -> float:

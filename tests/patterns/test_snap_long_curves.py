@@ -28,6 +28,17 @@ def test_the_indexed_hausdorff_distance_is_shapelys(seed):
     assert hausdorff_mm(b, a) == pytest.approx(expected, rel=1e-12, abs=1e-12)
 
 
+def test_a_long_curve_measured_in_pieces_gives_the_same_distance(monkeypatch):
+    import maskgen.patterns._distance as distance
+
+    rng = np.random.default_rng(3)
+    a = np.cumsum(rng.normal(size=(300, 2)), axis=0)
+    b = np.cumsum(rng.normal(size=(40, 2)), axis=0)
+    whole = hausdorff_mm(a, b)
+    monkeypatch.setattr(distance, "CHUNK", 7)  # pieces of 7 segments and 7 vertices
+    assert hausdorff_mm(a, b) == whole == shapely.hausdorff_distance(LineString(a), LineString(b))
+
+
 def sine(n):
     t = np.linspace(0, 1, n)
     return np.column_stack([20 * t - 10, 3 * np.sin(6 * t)])

@@ -101,6 +101,26 @@ BOARD_BYTES_PER_MIRROR = 6.0
 #: 3 and 12 Mpx each: 30 B per pixel in all).
 PHOTO_KEPT_FACTOR = 2.0
 PHOTO_WORK_BYTES_PER_PIXEL = 60.0
+#: Inverse design (``maskgen design``): each step relaxes the shell (:func:`relax_bytes`
+#: of its vertices) and then factorises the same Hessian again for the adjoint solve
+#: while the forward shell and the best shape so far are kept (+21 MiB at 310 vertices,
+#: +93 MiB at 1892, against 21 and 141 MiB from relax_bytes alone);
+DESIGN_ADJOINT_SHARE = 0.5
+#: L-BFGS-B's state per design value (20 correction pairs and its workspace, float64,
+#: ~360 B) with the design space's interpolation weights and per-face derivatives;
+DESIGN_BYTES_PER_VALUE = 1_000.0
+#: a height-map target per pixel or grid point: the decoded image, its float64 copies,
+#: the bicubic spline's coefficients and FITPACK's workspace; a CSV target per byte of
+#: file (Python rows before the grid is filled);
+DESIGN_TARGET_BYTES_PER_POINT = 64.0
+DESIGN_TARGET_CSV_BYTES_PER_FILE_BYTE = 30.0
+#: the intensity map per pixel: pixel centres, sparse interpolation weights, the sheet
+#: test, lambda and grey levels, the PNG (+42 MiB for 473 x 473 px: 197 B);
+DESIGN_MAP_BYTES_PER_PIXEL = 240.0
+#: the error-map PNG: a 900 x 400 px matplotlib figure and matplotlib itself (+20 MiB);
+DESIGN_ERROR_MAP_BYTES = 32.0 * MiB
+#: the report JSON per mesh vertex (reference and relaxed positions, gap, faces as lists).
+DESIGN_REPORT_BYTES_PER_VERTEX = 1_000.0
 
 _budget: contextvars.ContextVar[tuple[int, str] | None] = contextvars.ContextVar(
     "maskgen_memory_budget", default=None)
@@ -376,7 +396,11 @@ def image_size(path: str | os.PathLike) -> tuple[int, int] | None:
 
         with warnings.catch_warnings():  # Pillow's bomb warning: this estimate decides
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
-            image = Image.open(path)
+            limit, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None  # and its bomb error
+            try:
+                image = Image.open(path)
+            finally:
+                Image.MAX_IMAGE_PIXELS = limit
         with image:
             width, height = image.size
             mode = image.mode
@@ -395,3 +419,42 @@ def photos_bytes(sizes: list[tuple[int, int]]) -> float:
         return 0.0
     return (PHOTO_KEPT_FACTOR * sum(b for _, b in sizes)
             + PHOTO_WORK_BYTES_PER_PIXEL * max(p for p, _ in sizes))
+
+
+def design_bytes(vertices: float, values: float, *, map_pixels: float, error_map: bool,
+                 report: bool) -> float:
+    """Memory a ``maskgen design`` run adds once its mesh and target are built, bytes.
+
+    Parameters
+    ----------
+    vertices : float
+        Vertices of the relaxation mesh.
+    values : float
+        Design values (``lam_par`` at the nodes, or per face).
+    map_pixels : float
+        Pixels of the intensity map (sheet bounding box at ``--dpi``).
+    error_map, report : bool
+        Whether the error-map PNG and the report JSON are written.
+
+    The steps add up: memory a step frees is seldom given back to the system before the
+    maps are drawn (the measured resident size stays near its optimisation peak).
+    """
+    v = max(float(vertices), 1.0)
+    return (relax_bytes(v) * (1.0 + DESIGN_ADJOINT_SHARE) + DESIGN_BYTES_PER_VALUE * float(values)
+            + DESIGN_MAP_BYTES_PER_PIXEL * float(map_pixels)
+            + (DESIGN_ERROR_MAP_BYTES if error_map else 0.0)
+            + (DESIGN_REPORT_BYTES_PER_VERTEX * v if report else 0.0))
+
+
+def require_design_target(target: str) -> None:
+    """:func:`require` for reading a height-map target file (PNG from its header, CSV
+    from its size); named targets need nothing."""
+    suffix = Path(target).suffix.lower()
+    if suffix == ".png":
+        size = image_size(target)
+        if size is not None:
+            require(f"reading the height map {target} ({size[0]:,} px)",
+                    DESIGN_TARGET_BYTES_PER_POINT * size[0], "downsample the height map")
+    elif suffix == ".csv":
+        require_file_read(target, DESIGN_TARGET_CSV_BYTES_PER_FILE_BYTE,
+                          "reading the height map")

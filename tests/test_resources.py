@@ -159,3 +159,34 @@ def test_photos_and_boards_are_refused_before_decoding(tmp_path):
                  "--out", "b.png")
     assert r.exit_code == 2 and "a 7680 x 4320 px checkerboard frame needs about" in r.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["big.png", "dev.toml"]
+
+
+def test_design_estimate_adds_the_adjoint_values_maps_and_report():
+    base = resources.design_bytes(1000, 36, map_pixels=0, error_map=False, report=False)
+    assert base == pytest.approx(1.5 * resources.relax_bytes(1000) + 36_000)
+    full = resources.design_bytes(1000, 36, map_pixels=1e6, error_map=True, report=True)
+    assert full - base == pytest.approx(240e6 + 32 * resources.MiB + 1e6)
+
+
+def test_design_is_refused_before_optimising(tmp_path):
+    common = ["design", "bump", "--size", 20, "--calibration", "demo", "--max-iter", 1, "--out", "d.png"]
+    # 20000 dpi on a 20 mm sheet: a 15748 x 15748 px map, ~60 GB to draw
+    r = _maskgen(tmp_path, "--max-memory", "4G", *common, "--dpi", 20000)
+    assert r.exit_code == 2, r.output
+    (line,) = r.stderr.strip().splitlines()
+    assert "designing on" in line and "20000 dpi map needs about" in line and "lower --dpi" in line
+    # a height map is refused from its header, before it is decoded
+    import struct
+    import zlib
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    header = struct.pack(">IIBBBBB", 60_000, 60_000, 16, 0, 0, 0, 0)  # 3.6 Gpx, 16-bit grey
+    (tmp_path / "huge.png").write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header)
+                                        + chunk(b"IDAT", zlib.compress(b"\0" * 64)) + chunk(b"IEND", b""))
+    r = _maskgen(tmp_path, "--max-memory", "4G", *common[:1], "huge.png", *common[2:],
+                 "--height-scale", 1)
+    assert r.exit_code == 2, r.output
+    assert "reading the height map huge.png (3,600,000,000 px) needs about" in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["huge.png"]

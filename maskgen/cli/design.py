@@ -93,7 +93,11 @@ def design(ctx, target, counts, out, report, error_map, mesh_out, force, toleran
            max_iter, calibration, sweep, scheduler, **values):
     if sweep:
         sys.exit(run_sweep(ctx, sweep, scheduler, "output/design-sweep"))
-    from maskgen import __version__
+    import gc
+
+    import numpy as np
+
+    from maskgen import __version__, resources
     from maskgen.calibration.sources import load_calibration
     from maskgen.design import outputs as design_outputs
     from maskgen.design.optimize import optimise_design
@@ -119,14 +123,23 @@ def design(ctx, target, counts, out, report, error_map, mesh_out, force, toleran
         check_writable(p, force)
     cal, cal_source, cal_sha = load_calibration(calibration)
     values = {**values, "target": target, "counts": counts}
+    resources.require_design_target(target)
     setup = build_problem(values, cal.lambda_range)
     space, problem = setup.space, setup.problem
+    extent = space.mesh.points.max(axis=0) - space.mesh.points.min(axis=0)
+    resources.require(f"designing on {space.mesh.n_vertices:,} vertices and {space.n_params:,} "
+                      f"values, a {dpi:g} dpi map", resources.design_bytes(
+                          space.mesh.n_vertices, space.n_params,
+                          map_pixels=float(np.prod(np.ceil(extent / (25.4 / dpi)) + 1)),
+                          error_map=error_path is not None, report=report_path is not None),
+                      "use a larger --mesh-size, --design-resolution or a lower --dpi")
     click.echo(f"design {setup.target.name}: {space.mesh.n_vertices} vertices, {space.n_params} "
                f"design values in [{setup.bounds[0]:.4g}, {setup.bounds[1]:.4g}], "
                f"target height {setup.target.height:.4g} mm", err=True)
     start = time.perf_counter()
 
     def progress(k, ev):
+        gc.collect()  # a step's shell is a reference cycle: freed now (it piled up 1.8 MiB a step)
         click.echo(f"  relax {k:3d}: gap RMS {ev.distance.rms:.4g} mm "
                    f"({100 * ev.distance.rms / setup.target.height:.2f} %), {ev.relax_nit} Newton "
                    f"steps, {time.perf_counter() - start:.1f} s", err=True)

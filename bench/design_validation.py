@@ -12,6 +12,10 @@ bump     monodomain 20 mm square, Gaussian bump of height 10 % of its width
 dimples  monodomain 20 mm square, 2 x 2 dimples, pitch 10 mm, depth 1 mm.
 bump_azimuthal  the same bump on an azimuthal disk (a surface of revolution).
 reachable  the relaxed shape of a known monodomain design as the target (inverse crime).
+bump_c2f, dimples_c2f  the same on design grids coarse to fine (10 > 5 > 2.5 mm; dimples
+         5 > 2.5 mm: a 10 mm grid has no node at a dimple).
+conditioning  the bump's design Jacobian at a plain L-BFGS-B stop (125 vertices):
+         singular values, and the same design relaxed from the lifted start.
 timing   the bump at the CLI's normal settings: wall and CPU time per design
          evaluation (relaxation + adjoint) against one relaxation from scratch of
          the final design at the same mesh.
@@ -30,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from maskgen.design.objective import bump, cone, dimples, sphere
-from maskgen.design.optimize import DesignProblem, optimise_design
+from maskgen.design.optimize import DesignProblem, optimise_coarse_to_fine, optimise_design
 from maskgen.design.setup import make_mesh
 from maskgen.design.space import design_space, director_angle
 from maskgen.disk.closed_forms import sphere_R
@@ -141,6 +145,89 @@ def _monodomain(target, settings) -> list[str]:
 MONO_HEAD = ["| mesh mm (vertices) | t mm | design grid mm (values) | smoothness | lam bounds "
              "| gap RMS / height | max / height | lam used | status it / relax | wall s | CPU s |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
+C2F_HEAD = [MONO_HEAD[0].replace("| status it / relax", "| status it (limit) / relax")
+            + " z mm at (0, 0) (target) | mean z at (+-5, +-5) (target) |", MONO_HEAD[1] + "---|---|"]
+
+
+def _monodomain_c2f(target, settings) -> list[str]:
+    """Coarse-to-fine over the design grid (optimise_coarse_to_fine): the start heuristic on
+    the coarsest grid, each finer level from the coarser best design and shape."""
+    rows = []
+    for size, t, resolutions, smooth, bounds, max_iter in settings:
+        mesh = make_mesh("square", 20.0, size)
+        levels = [DesignProblem(design_space(mesh, phi=director_angle("x"), nu=NU, nodes="grid",
+                                             resolution=r), target, thickness=t, smoothness=smooth)
+                  for r in resolutions]
+        lo, hi = bounds
+        h = np.abs(target(levels[0].space.node_xy)[0]) / target.height
+        p0 = lo + (hi - lo) * (0.5 + 0.33 * np.clip(h, 0, 1))
+        cpu = time.process_time()
+        result = optimise_coarse_to_fine(levels, p0, bounds=bounds, max_iter=max_iter,
+                                         callback=lambda k, ev: print(
+                                             f"  {k:3d} rms {ev.distance.rms:.4g} mm nit "
+                                             f"{ev.relax_nit}", flush=True))
+        cpu = time.process_time() - cpu
+        grids = " > ".join(f"{r:g}" for r in resolutions)
+        probes = np.array([[0.0, 0.0], [5, 5], [-5, 5], [5, -5], [-5, -5]])
+        near = [int(np.argmin(np.sum((result.x[:, :2] - q) ** 2, 1))) for q in probes]
+        z_probe = result.x[near, 2]
+        h_probe = target(probes)[0]
+        probe_text = (f"{z_probe[0]:.2f} ({h_probe[0]:.2f}) | {z_probe[1:].mean():.2f} "
+                      f"({h_probe[1:].mean():.2f})")
+        rows.append(f"| {size:g} ({mesh.n_vertices}) | {t:g} | {grids} ({levels[-1].space.n_params}) | "
+                    f"{smooth:g} | [{lo:g}, {hi:g}] | {100 * result.rms_rel:.2f} % | "
+                    f"{100 * result.max_rel:.2f} % | [{result.lam_face.min():.3f}, "
+                    f"{result.lam_face.max():.3f}] | {result.status} {result.nit} ({max_iter}) / {result.nfev} | "
+                    f"{result.wall_time_s:.1f} | {cpu:.1f} | {probe_text} |")
+    return rows
+
+
+def case_bump_c2f() -> list[str]:
+    return C2F_HEAD + _monodomain_c2f(bump(height=1.0, width=10.0),
+                                       [(1.25, 0.2, (10.0, 5.0, 2.5), 0.0, (0.4786, 1.0), 40),
+                                        (1.25, 0.2, (10.0, 5.0, 2.5), 0.0, (0.4786, 1.0), 150)])
+
+
+def case_dimples_c2f() -> list[str]:
+    return C2F_HEAD + _monodomain_c2f(dimples(nx=2, ny=2, pitch=10.0, depth=1.0),
+                                       [(1.25, 0.2, (5.0, 2.5), 0.0, (0.4786, 1.0), 40)])
+
+
+def case_conditioning() -> list[str]:
+    """How ill-conditioned the monodomain bump is: on a 125-vertex mesh (2 mm) and a 4 mm
+    design grid (36 values), one L-BFGS-B run (60 iterations) from the start heuristic,
+    then the Jacobian of the area-weighted residual sqrt(w_v) (z'_v - h) with respect
+    to the design (central differences, step 1e-4, each relaxation warm from the
+    design's own shape and alignment) and its singular values; then the same design
+    relaxed from the lifted target start, as the optimiser's first relaxation is."""
+    target = bump(height=1.0, width=10.0)
+    mesh = make_mesh("square", 20.0, 2.0)
+    space = design_space(mesh, phi=director_angle("x"), nu=NU, nodes="grid", resolution=4.0)
+    problem = DesignProblem(space, target, thickness=0.2)
+    lo, hi = 0.4786, 1.0
+    h0 = np.abs(target(space.node_xy)[0]) / target.height
+    result, cpu = _run(problem, lo + (hi - lo) * (0.5 + 0.33 * np.clip(h0, 0, 1)), (lo, hi), 60)
+    p = result.p
+    x_best, align = problem.x_warm, problem._align
+    cold = DesignProblem(space, target, thickness=0.2).evaluate(p, gradient=False)
+    step, cols = 1e-4, []
+    for i in range(len(p)):
+        pair = []
+        for sign in (1, -1):
+            problem.x_warm, problem._align, problem.best_value = x_best, align, -np.inf
+            ev = problem.evaluate(p + sign * step * np.eye(len(p))[i], gradient=False)
+            pair.append(ev.distance.residual * np.sqrt(problem.weights))
+        cols.append((pair[0] - pair[1]) / (2 * step))
+    sv = np.linalg.svd(np.array(cols).T, compute_uv=False)
+    sv = sv / sv[0]
+    return ["| vertices | values | L-BFGS-B stop | gap RMS / height (best shape) | the same design "
+            "relaxed from the lifted target | singular values < 1e-2 of the largest | < 1e-3 | "
+            "condition number | CPU s |", "|---|---|---|---|---|---|---|---|---|",
+            f"| {mesh.n_vertices} | {space.n_params} | {result.status} {result.nit} / {result.nfev} | "
+            f"{100 * result.rms_rel:.2f} % | {100 * cold.distance.rms / target.height:.2f} % | "
+            f"{int(np.sum(sv < 1e-2))} | {int(np.sum(sv < 1e-3))} | {1 / sv[-1]:.3g} | "
+            f"{time.process_time() - cpu:.1f} |", "",
+            "singular values / largest: " + ", ".join(f"{v:.2g}" for v in sv)]
 
 
 def case_bump() -> list[str]:
@@ -191,20 +278,27 @@ def case_reachable() -> list[str]:
     x = x @ vt.T
     if x[np.argmin(np.sum(mesh.points ** 2, 1)), 2] < np.median(x[:, 2]):
         x = x @ np.diag([1.0, -1.0, -1.0])
-    g = np.linspace(-9.0, 9.0, 73)
+    # The grid covers the whole relaxed sheet (across the director it is longer than the
+    # 20 mm reference: lam^(-nu) > 1); a grid cut at +-9 mm extrapolated the rim by
+    # nearest values, and the target itself was then 3.4 % RMS off the shape it came from.
+    ext = np.abs(x[:, :2]).max() + 0.5
+    g = np.linspace(-ext, ext, 97)
     gx, gy = np.meshgrid(g, g)
     z = griddata(x[:, :2], x[:, 2], (gx, gy), method="cubic")
     z = np.where(np.isfinite(z), z, griddata(x[:, :2], x[:, 2], (gx, gy), method="nearest"))
     target = grid_target("relaxed bump-like design", g, g, z)
+    floor = DesignProblem(space, target, thickness=0.2).evaluate(p_true, gradient=False)
     problem = DesignProblem(space, target, thickness=0.2)
     lo, hi = 0.4786, 1.0
     h = np.abs(target(space.node_xy)[0] - target(space.node_xy)[0].min()) / target.height
     p0 = lo + (hi - lo) * (0.5 + 0.33 * np.clip(h, 0, 1))
     result, cpu = _run(problem, p0, (lo, hi), 60)
     err = result.p / p_true - 1
-    return ["| target | its height mm | gap RMS / height | max / height | lam error RMS (max) "
-            "| status it / relax | wall s | CPU s |", "|---|---|---|---|---|---|---|---|",
+    return ["| target | its height mm | the true design's own gap (relaxed from the lifted "
+            "start) | gap RMS / height | max / height | lam error RMS (max) "
+            "| status it / relax | wall s | CPU s |", "|---|---|---|---|---|---|---|---|---|",
             f"| relaxed shape of lam = 0.78 + 0.12 exp(-r^2/32) | {target.height:.3g} | "
+            f"{100 * floor.distance.rms / target.height:.2f} % | "
             f"{100 * result.rms_rel:.2f} % | {100 * result.max_rel:.2f} % | "
             f"{100 * np.sqrt(np.mean(err ** 2)):.2f} % ({100 * np.abs(err).max():.2f} %) | "
             f"{result.status} {result.nit} / {result.nfev} | {result.wall_time_s:.1f} | {cpu:.1f} |"]
@@ -252,7 +346,13 @@ CASES = {"sphere": ("design_validation sphere-cap recovery (azimuthal disk)", ca
          "bump_azimuthal": ("design_validation bump on an azimuthal disk", case_bump_azimuthal),
          "reachable": ("design_validation monodomain inverse crime (a reachable target)",
                        case_reachable),
-         "timing": ("design_validation time per design iteration", case_timing)}
+         "timing": ("design_validation time per design iteration", case_timing),
+         "conditioning": ("design_validation monodomain bump: conditioning at the L-BFGS-B stop",
+                          case_conditioning),
+         "bump_c2f": ("design_validation monodomain bump, coarse-to-fine design grids",
+                      case_bump_c2f),
+         "dimples_c2f": ("design_validation monodomain 2x2 dimples, coarse-to-fine design grids",
+                         case_dimples_c2f)}
 
 
 def main(argv: list[str]) -> None:

@@ -69,6 +69,9 @@ Examples:
               help="Design grid spacing, mm. [default: size / 5]")
 @click.option("--smoothness", type=FiniteRange(0.0, 1e6), default=0.0, show_default=True,
               help="Weight of the mean squared lambda_par difference between neighbouring nodes.")
+@click.option("--levels", type=click.IntRange(1, 5), default=3, show_default=True,
+              help="Design grids solved coarse to fine (spacing --design-resolution x 2^k, "
+                   "at most size/2); 1 = the one grid.")
 @click.option("--nu", type=FiniteRange(0.0, 10.0), default=0.5, show_default=True,
               help="Material exponent, lambda_perp = lambda_par^-nu.")
 @click.option("--max-iter", type=click.IntRange(1, 10_000), default=60, show_default=True,
@@ -100,8 +103,8 @@ def design(ctx, target, counts, out, report, error_map, mesh_out, force, toleran
     from maskgen import __version__, resources
     from maskgen.calibration.sources import load_calibration
     from maskgen.design import outputs as design_outputs
-    from maskgen.design.optimize import optimise_design
-    from maskgen.design.setup import build_problem
+    from maskgen.design.optimize import optimise_coarse_to_fine
+    from maskgen.design.setup import build_problem, coarse_to_fine
     from maskgen.fileio import atomic_write, check_writable
     from maskgen.relax.meshio_out import obj_bytes
 
@@ -144,8 +147,12 @@ def design(ctx, target, counts, out, report, error_map, mesh_out, force, toleran
                    f"({100 * ev.distance.rms / setup.target.height:.2f} %), {ev.relax_nit} Newton "
                    f"steps, {time.perf_counter() - start:.1f} s", err=True)
 
-    result = optimise_design(problem, setup.p0, bounds=setup.bounds, max_iter=max_iter,
-                             callback=progress)
+    levels, p0 = coarse_to_fine(setup, max_levels=int(values.get("levels") or 1))
+    if len(levels) > 1:
+        click.echo("  design grids coarse to fine: " + " > ".join(
+            f"{lv.space.resolution:g} mm ({lv.space.n_params} values)" for lv in levels), err=True)
+    result = optimise_coarse_to_fine(levels, p0, bounds=setup.bounds, max_iter=max_iter,
+                                     callback=progress)
     lam_used = (float(result.lam_face.min()), float(result.lam_face.max()))
     reached = tolerance is None or result.rms_rel <= tolerance
     verdict = ("reached" if reached else "NOT reached") if tolerance is not None else "no tolerance set"

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable, Optional
 
 import numpy as np
@@ -258,3 +258,65 @@ def optimise_design(problem: DesignProblem, p0: np.ndarray, *, bounds: tuple[flo
         success=status == "converged", status=status, message=message, nit=nit,
         nfev=len(history), history=tuple(history), wall_time_s=time.perf_counter() - wall,
         cpu_time_s=time.process_time() - cpu, stable=ev.stable)
+
+
+def optimise_coarse_to_fine(levels: list, p0: np.ndarray, *, bounds: tuple[float, float],
+                            max_iter: int = 100,
+                            callback: Optional[Callable[[int, Evaluation], Optional[bool]]] = None,
+                            **options) -> DesignResult:
+    """:func:`optimise_design` on a sequence of design grids, coarsest first.
+
+    ``levels`` are :class:`DesignProblem` s on the same mesh and target whose spaces go
+    from coarse to fine (``--design-resolution`` doubled, then halved back); ``p0`` is the
+    start on the coarsest.  Each finer level starts from the coarser best design
+    interpolated onto its nodes (``lam_at``) and its first relaxation from the coarser
+    best shape, so it starts on the coarse solution's branch.  Few values first: the
+    coarse problem has fewer near-flat directions and fewer local minima (measured in
+    bench/RESULTS.md, ``design_validation`` coarse-to-fine).  Iterations: each coarse
+    level gets ``max_iter // (2 (L - 1))`` (at least 5), the finest the rest.  The result
+    is the finest level's (its ``nfev``, ``history``, times cover all levels); an
+    interrupt on a coarse level evaluates its best design once on the finest space.
+    """
+    if not levels:
+        raise DesignError("coarse-to-fine needs at least one level")
+    wall, cpu = time.perf_counter(), time.process_time()
+    history: list = []
+    p, nit = np.asarray(p0, dtype=np.float64), 0
+    coarse_iter = max(5, max_iter // (2 * max(len(levels) - 1, 1)))
+    offset = [0]
+
+    def relay(k, ev):
+        return None if callback is None else callback(offset[0] + k, ev)
+
+    result = None
+    for k, problem in enumerate(levels):
+        if k:
+            prev = levels[k - 1]
+            p = prev.space.lam_at(result.p, problem.space.node_xy)
+            problem.x_warm = np.array(prev.x_warm)
+        last = k == len(levels) - 1
+        budget = max(1, max_iter - nit) if last else min(coarse_iter, max(1, max_iter - nit))
+        result = optimise_design(problem, p, bounds=bounds, max_iter=budget, callback=relay,
+                                 **options)
+        nit += result.nit
+        offset[0] += result.nfev
+        history.extend(result.history)
+        if not last and result.status in ("interrupted", "stopped"):
+            fine = levels[-1]
+            p_fine = problem.space.lam_at(result.p, fine.space.node_xy)
+            fine.x_warm = np.array(problem.x_warm)
+            ev = fine.evaluate(p_fine, gradient=False)
+            height = fine.target.height
+            return DesignResult(
+                p=p_fine, lam_face=fine.space.face_lam(p_fine), x=ev.distance.aligned,
+                residual=ev.distance.residual, rms_mm=ev.distance.rms, max_mm=ev.distance.max,
+                rms_rel=ev.distance.rms / height, max_rel=ev.distance.max / height,
+                success=False, status=result.status,
+                message=result.message + f" (on design level {k + 1} of {len(levels)})",
+                nit=nit, nfev=len(history) + 1, history=tuple(history),
+                wall_time_s=time.perf_counter() - wall, cpu_time_s=time.process_time() - cpu,
+                stable=ev.stable)
+    return replace(result, nit=nit, nfev=len(history), history=tuple(history),
+                   message=result.message + (f" (finest of {len(levels)} design levels)"
+                                             if len(levels) > 1 else ""),
+                   wall_time_s=time.perf_counter() - wall, cpu_time_s=time.process_time() - cpu)

@@ -185,10 +185,38 @@ def build_problem(values: Mapping[str, Any], lambda_range: tuple[float, float]) 
     lo, hi = float(lambda_range[0]), min(float(lambda_range[1]), 1.0)
     if not lo < hi:
         raise DesignError(f"the calibration delivers lambda_par in [{lo:g}, {hi:g}]: no range to design in")
-    if uniform:
-        h = np.abs(target(space.node_xy)[0]) / max(target.height, 1e-300)
-        p0 = lo + (hi - lo) * (0.5 + 0.33 * np.clip(h, 0, 1))
-    else:
-        p0 = np.full(space.n_params, 0.5 * (lo + hi))
+    p0 = _start(space, target, uniform, lo, hi)
     problem = DesignProblem(space, target, thickness=v["thickness"], smoothness=v["smoothness"])
     return DesignSetup(problem, space, target, p0, (lo, hi), v)
+
+
+def _start(space: DesignSpace, target: HeightTarget, uniform: bool, lo: float, hi: float):
+    if uniform:
+        h = np.abs(target(space.node_xy)[0]) / max(target.height, 1e-300)
+        return lo + (hi - lo) * (0.5 + 0.33 * np.clip(h, 0, 1))
+    return np.full(space.n_params, 0.5 * (lo + hi))
+
+
+def coarse_to_fine(setup: DesignSetup, max_levels: int = 3) -> tuple[list[DesignProblem], np.ndarray]:
+    """The problems of a coarse-to-fine design (:func:`maskgen.design.optimize.
+    optimise_coarse_to_fine`) and the start on the coarsest: grids of spacing
+    ``r 2^k`` (``r`` the design resolution), ``k = L-1 .. 0``, as many as keep the
+    spacing within half the sheet (``size / 2``, at least 3 x 3 nodes), at most
+    ``max_levels``.  Radial and per-face designs, and a resolution already that coarse,
+    give the one problem of ``setup``."""
+    v = setup.values
+    if setup.space.nodes is not Nodes.GRID:
+        return [setup.problem], setup.p0
+    r, size = float(v["design_resolution"]), float(v["size"])
+    count = 1
+    while count < max_levels and r * 2 ** count <= size / 2 + 1e-9:
+        count += 1
+    problems = []
+    for k in range(count - 1, 0, -1):
+        space = design_space(setup.space.mesh, phi=director_angle(str(v.get("director") or "x")),
+                             nu=v["nu"], nodes="grid", resolution=r * 2 ** k)
+        problems.append(DesignProblem(space, setup.target, thickness=v["thickness"],
+                                      smoothness=v["smoothness"]))
+    problems.append(setup.problem)
+    uniform = str(v.get("director") or "x") in ("x", "uniform")
+    return problems, _start(problems[0].space, setup.target, uniform, *setup.bounds)

@@ -45,7 +45,8 @@ def test_bump_goes_to_map_report_error_map_mesh_and_frames(run, tmp_path):
 
 
 def test_tolerance_not_met_exits_1_with_the_design_written(run, tmp_path):
-    res = run("design", "bump", *TINY, "--out", "b.png", "--report", "--tolerance", "1e-6")
+    res = run("design", "bump", *TINY, "--max-iter", "1", "--out", "b.png", "--report",
+              "--tolerance", "1e-6")
     assert res.exit_code == 1
     assert "not reached" in res.output
     assert (tmp_path / "b.png").exists() and (tmp_path / "b.json").exists()

@@ -49,9 +49,15 @@ CASES = [
     ("build array template", "build array --out p.svg --force"),
     ("snap 10,000 teeth (the cap)", "snap --input curve.csv --tooth 0.0025 --out p.svg --force"),
     ("snap 1e5-row curve CSV", "snap --input big.csv --tooth 0.01 --out p.svg --force"),
+    ("snap 1e6-row curve CSV", "snap --input big1e6.csv --tooth 0.01 --out p.svg --force"),
     ("templates", "templates"),
     ("spiral 64 arms (the cap)", "spiral --arms 64 --radius 10 --out p.svg --force"),
     ("design bump (defaults)", "design bump --size 20 --calibration demo --out p.png --force"),
+    ("design bump 0.5 mm mesh, report, error map, 1200 dpi",
+     "design bump --size 20 --calibration demo --mesh-size 0.5 --max-iter 4 --dpi 1200 "
+     "--out p.png --report --error-map --force"),
+    ("design 16-bit PNG target 1000 x 1000 px", "design hmap.png --height-scale 2 --size 20 "
+     "--calibration demo --max-iter 10 --out p.png --force"),
     # projector frames: designs that fill most of the field, so the whole-grid estimate binds
     ("frames 3-step sequence, LCR4500 bit-planes",
      "frames {T}/sequences/three-shapes.toml --out fr --force"),
@@ -158,8 +164,16 @@ def _prepare(folder: Path) -> None:
     t = np.linspace(0, 1, 2000)
     np.savetxt(folder / "curve.csv", np.column_stack([20 * t - 10, 3 * np.sin(6 * t)]),
                delimiter=",", fmt="%.6f")
+    from PIL import Image
+
+    yy, xx = np.mgrid[-1:1:1000j, -1:1:1000j]
+    bump = (65535 * np.exp(-4 * (xx ** 2 + yy ** 2))).astype(np.uint16)
+    Image.fromarray(bump).save(folder / "hmap.png", dpi=(1270, 1270))  # 20 mm square
     t = np.linspace(0, 1, 100_000)
     np.savetxt(folder / "big.csv", np.column_stack([20 * t - 10, 3 * np.sin(6 * t)]),
+               delimiter=",", fmt="%.6f")
+    t = np.linspace(0, 1, 1_000_000)
+    np.savetxt(folder / "big1e6.csv", np.column_stack([20 * t - 10, 3 * np.sin(6 * t)]),
                delimiter=",", fmt="%.6f")
 
     subprocess.run([sys.executable, "-m", "maskgen", "array", "--nx", "100", "--ny", "100",

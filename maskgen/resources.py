@@ -74,8 +74,10 @@ READ_BYTES_PER_FILE_BYTE = {".svg": 100.0, ".gds": 75.0, ".dxf": 30.0}
 #: Reading and fitting a calibration CSV, per byte of file (36x for 1e5 material rows, 51x
 #: for 1e5 projector rows: shorter rows, more of them per byte).
 CSV_BYTES_PER_FILE_BYTE = 60.0
-#: Reading a snap curve CSV, per byte of file (14x at 1e6 rows).
-CURVE_CSV_BYTES_PER_FILE_BYTE = 18.0
+#: Reading and snapping a curve CSV, per byte of file: the rows, the curve, its
+#: simplification and the deviation's measure in pieces (20x at 1e6 rows, 23.5x at 1e5
+#: with the modules snapping imports after the read).
+CURVE_CSV_BYTES_PER_FILE_BYTE = 28.0
 #: Projector frames (``maskgen frames``), per native mirror of the device (measured with
 #: designs filling the field: 40 B on/off, 49 B grey at 78 % of a square field; 81 B for
 #: three steps of a 4K sequence, 96 B dithered, 141 B as 8-bit bit-planes):

@@ -9,6 +9,7 @@
                                         time of one sparse factorisation of the first
                                         Hessian by the solver in use (the floor) and the
                                         time per iteration / floor;
+``python bench/relax_scale.py hard``     anti-cone from flat: the linear solver variants;
 ``python bench/relax_scale.py startup``  start-up of `maskgen relax` and its imports;
 ``python bench/relax_scale.py psd N S``  the element PSD projection variants: time on an
                                         N-vertex cap, Newton iterations from a flat cone
@@ -442,12 +443,55 @@ def startup(repeats: int = 5) -> None:
             "| what | wall s | CPU s |\n|---|---|---|\n" + "\n".join(rows) + "\n")
 
 
+# ----------------------------------------------------------------- a hard case
+def hard() -> None:
+    """Anti-cone from flat (many shifted true-Hessian steps): the linear solver variants."""
+    import maskgen.relax._linear as lin
+    import maskgen.relax.solver as solver_mod
+    from maskgen.patterns import anticone
+    from maskgen.relax import ShellEnergy, relax
+    from maskgen.relax.mesh import mesh_layout
+    from maskgen.relax.metric import onoff_metric
+
+    current = lin.NewtonLinearSolver
+
+    class Before(current):              # float64, scipy's order, direct solves
+        def __init__(self, n, pinned, *, points=None, **kw):
+            super().__init__(n, pinned, points=None, single=False, **kw)
+
+    class AlwaysSingle(current):        # float32 even after it failed once
+        single = property(lambda self: True, lambda self, value: None)
+
+    lay = anticone(lam_par=0.8, size=20)
+    mesh = mesh_layout(lay, size=0.625)
+    energy = ShellEnergy(mesh, onoff_metric(mesh, lay, 0.2))
+    flat = np.column_stack([mesh.points, np.zeros(mesh.n_vertices)])
+    rows = []
+    for name, cls in (("float64, scipy order (before)", Before),
+                      ("float32 + CG, nested dissection, always", AlwaysSingle),
+                      ("float32 + CG, float64 after a failure (kept)", current)):
+        solver_mod.NewtonLinearSolver = cls
+        try:
+            r, _, cpu = _timed(lambda: relax(energy, flat, tol=1e-8, max_iter=400))
+        finally:
+            solver_mod.NewtonLinearSolver = current
+        rows.append(f"| {name} | {r.nit} | {r.factorisations} | {cpu:.2f} | {r.energy:.10g} | "
+                    f"{r.status.value} |")
+    _append(_header("relax_scale hard case") + "Command: `python bench/relax_scale.py hard`. "
+            f"Anti-cone (lam 0.8, 20 mm, t = 0.2 mm, {mesh.n_vertices} vertices) relaxed from "
+            f"flat, tol 1e-8: the linear solver variants. Load {_load()}.\n\n| linear solver | "
+            "iterations | factorisations | CPU s | energy | status |\n|---|---|---|---|---|---|\n"
+            + "\n".join(rows) + "\n")
+
+
 if __name__ == "__main__":
     argv = sys.argv[1:]
     if argv[:1] == ["--one"]:
         print(json.dumps(one(int(argv[1]))))
     elif argv[:1] == ["--candidate"]:
         print(json.dumps(candidate(argv[1], argv[2], argv[3])))
+    elif argv[:1] == ["hard"]:
+        hard()
     elif argv[:1] == ["startup"]:
         startup()
     elif argv[:1] == ["psd"]:

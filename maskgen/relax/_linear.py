@@ -17,8 +17,12 @@ cap, CPU s on a shared machine, bench/RESULTS.md "relax_scale linear algebra"):
   pivots is an ``L D L^T``) give the inertia of the float32-rounded matrix: its
   smallest pivot is >= 1e-4 of the largest on these Hessians, far above float32
   round-off, and the float32 and float64 inertia agreed on every matrix measured.
-  Should CG still fail after a fresh float32 factorisation, the matrix is factorised
-  again in float64 and solved directly, as before.
+  Should CG still fail after a fresh float32 factorisation (near-singular shifted true
+  Hessians, e.g. an anti-cone relaxed from flat), the matrix is factorised again in
+  float64 and solved directly, as before, and so is every later matrix of that
+  relaxation (anti-cone from flat, 1,337 vertices: 327 -> 267 factorisations, 30.4 ->
+  24.4 CPU s; the float64 solver before: 226 and 25.6; bench/RESULTS.md
+  "relax_scale hard case").
 - **Reuse.**  The last factorisation keeps preconditioning CG on the next Newton steps'
   matrices; only when CG stalls (or meets negative curvature) is the matrix factorised
   again.  (scipy's SuperLU cannot reuse a symbolic analysis; the ordering is what a
@@ -84,6 +88,7 @@ class NewtonLinearSolver:
         self._lu = None
         self.factorisations = 0
         self.cg_iterations = 0
+        self.single_failures = 0
 
     # ------------------------------------------------------------------ set-up
     def _masks(self, h: sp.csr_matrix):
@@ -223,6 +228,12 @@ class NewtonLinearSolver:
                 self.cg_iterations += k
                 if p is not None:
                     self._lu = fact
+                else:
+                    # float32 is not enough for this problem's matrices (near-singular
+                    # shifted true Hessians): factorise in float64 from now on rather
+                    # than twice per step
+                    self.single_failures += 1
+                    self.single = False
         if p is None:                   # float64, solved directly
             lu = self._factorise(mat, np.float64)
             if lu is None:

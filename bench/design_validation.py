@@ -220,6 +220,18 @@ def case_conditioning() -> list[str]:
         cols.append((pair[0] - pair[1]) / (2 * step))
     sv = np.linalg.svd(np.array(cols).T, compute_uv=False)
     sv = sv / sv[0]
+    # the adjoint gradient at the stop against central differences along it
+    problem.x_warm, problem._align, problem.best_value = x_best, align, -np.inf
+    ev = problem.evaluate(p)
+    d = -ev.grad / np.linalg.norm(ev.grad)
+    fd_text = []
+    for s in (1e-5, 1e-4, 1e-3):
+        vals = []
+        for sign in (1, -1):
+            problem.x_warm, problem._align, problem.best_value = x_best, align, -np.inf
+            vals.append(problem.evaluate(p + sign * s * d, gradient=False).value)
+        fd = (vals[0] - vals[1]) / (2 * s)
+        fd_text.append(f"step {s:g}: {abs(fd / (ev.grad @ d) - 1):.2g}")
     return ["| vertices | values | L-BFGS-B stop | gap RMS / height (best shape) | the same design "
             "relaxed from the lifted target | singular values < 1e-2 of the largest | < 1e-3 | "
             "condition number | CPU s |", "|---|---|---|---|---|---|---|---|---|",
@@ -227,7 +239,9 @@ def case_conditioning() -> list[str]:
             f"{100 * result.rms_rel:.2f} % | {100 * cold.distance.rms / target.height:.2f} % | "
             f"{int(np.sum(sv < 1e-2))} | {int(np.sum(sv < 1e-3))} | {1 / sv[-1]:.3g} | "
             f"{time.process_time() - cpu:.1f} |", "",
-            "singular values / largest: " + ", ".join(f"{v:.2g}" for v in sv)]
+            "singular values / largest: " + ", ".join(f"{v:.2g}" for v in sv), "",
+            "adjoint directional derivative along the gradient vs central differences of Phi "
+            "(relative difference): " + ", ".join(fd_text)]
 
 
 def case_bump() -> list[str]:

@@ -269,8 +269,9 @@ def optimise_coarse_to_fine(levels: list, p0: np.ndarray, *, bounds: tuple[float
     ``levels`` are :class:`DesignProblem` s on the same mesh and target whose spaces go
     from coarse to fine (``--design-resolution`` doubled, then halved back); ``p0`` is the
     start on the coarsest.  Each finer level starts from the coarser best design
-    interpolated onto its nodes (``lam_at``) and its first relaxation from the coarser
-    best shape, so it starts on the coarse solution's branch.  Few values first: the
+    interpolated onto its nodes (``lam_at``), its first relaxation from the coarser
+    best shape and its alignment from the coarser one, so it starts on the coarse
+    solution's branch.  Few values first: the
     coarse problem has fewer near-flat directions and fewer local minima (measured in
     bench/RESULTS.md, ``design_validation`` coarse-to-fine).  Iterations: each coarse
     level gets ``max_iter // (2 (L - 1))`` (at least 5), the finest the rest.  The result
@@ -293,7 +294,7 @@ def optimise_coarse_to_fine(levels: list, p0: np.ndarray, *, bounds: tuple[float
         if k:
             prev = levels[k - 1]
             p = prev.space.lam_at(result.p, problem.space.node_xy)
-            problem.x_warm = np.array(prev.x_warm)
+            problem.x_warm, problem._align = np.array(prev.x_warm), prev._align
         last = k == len(levels) - 1
         budget = max(1, max_iter - nit) if last else min(coarse_iter, max(1, max_iter - nit))
         result = optimise_design(problem, p, bounds=bounds, max_iter=budget, callback=relay,
@@ -304,7 +305,7 @@ def optimise_coarse_to_fine(levels: list, p0: np.ndarray, *, bounds: tuple[float
         if not last and result.status in ("interrupted", "stopped"):
             fine = levels[-1]
             p_fine = problem.space.lam_at(result.p, fine.space.node_xy)
-            fine.x_warm = np.array(problem.x_warm)
+            fine.x_warm, fine._align = np.array(problem.x_warm), problem._align
             ev = fine.evaluate(p_fine, gradient=False)
             height = fine.target.height
             return DesignResult(

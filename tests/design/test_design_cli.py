@@ -20,13 +20,17 @@ def run(tmp_path, monkeypatch):
     return lambda *args: runner.invoke(cli, [str(a) for a in args], catch_exceptions=False)
 
 
-def test_bump_goes_to_map_report_error_map_mesh_and_frames(run, tmp_path):
-    res = run("design", "bump", *TINY, "--out", "b.png", "--report", "--error-map",
-              "--mesh-out", "b.obj")
-    assert res.exit_code == 0, res.output
+def test_bump_goes_to_map_report_error_map_mesh_and_frames_and_a_missed_tolerance_exits_1(
+        run, tmp_path):
+    """One design run (its tolerance cannot be met): exit 1 with every output written."""
+    res = run("design", "bump", *TINY, "--max-iter", "1", "--out", "b.png", "--report",
+              "--error-map", "--mesh-out", "b.obj", "--tolerance", "1e-6")
+    assert res.exit_code == 1, res.output
+    assert "not reached" in res.output
     report = json.loads((tmp_path / "b.json").read_text())
     assert report["kind"] == "maskgen-inverse-design"
     summary = report["summary"]
+    assert summary["verdict"] == "NOT reached"
     assert summary["rms_mm"] > 0 and summary["rms_rel"] == pytest.approx(
         summary["rms_mm"] / report["target"]["height"])
     lo, hi = summary["lambda_used"]
@@ -42,14 +46,6 @@ def test_bump_goes_to_map_report_error_map_mesh_and_frames(run, tmp_path):
     assert res.exit_code == 0, res.output
     manifest = json.loads((tmp_path / "fr" / "manifest.json").read_text())
     assert manifest["frames"] and (tmp_path / "fr" / "frame_0000.png").exists()
-
-
-def test_tolerance_not_met_exits_1_with_the_design_written(run, tmp_path):
-    res = run("design", "bump", *TINY, "--max-iter", "1", "--out", "b.png", "--report",
-              "--tolerance", "1e-6")
-    assert res.exit_code == 1
-    assert "not reached" in res.output
-    assert (tmp_path / "b.png").exists() and (tmp_path / "b.json").exists()
 
 
 @pytest.mark.parametrize("args, text", [
@@ -71,7 +67,8 @@ def test_existing_output_needs_force(run, tmp_path):
 
 
 def test_four_case_sweep_on_a_local_dask_cluster(run, tmp_path):
-    res = run("design", "bump", *TINY, "--max-iter", "1", "--out", "s/b.png", "--report",
+    res = run("design", "bump", *TINY, "--max-iter", "1", "--mesh-size", "2", "--out", "s/b.png",
+              "--report",
               "--sweep", "thickness=0.04,0.08", "--sweep", "smoothness=0,1")
     assert res.exit_code == 0, res.output
     root = tmp_path / "s" / "b-sweep"

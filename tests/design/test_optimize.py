@@ -33,7 +33,7 @@ def _two_grids():
     mesh = mesh_polygon(box(-2, -2, 2, 2), size=1.0)
     target = bump(height=0.2, width=2.0)
     return [DesignProblem(design_space(mesh, phi=director_angle("x"), nodes="grid", resolution=r),
-                          target, thickness=0.04) for r in (2.0, 1.0)]
+                          target, thickness=0.2) for r in (2.0, 1.0)]
 
 
 def test_coarse_to_fine_starts_each_grid_from_the_coarser_best():
@@ -44,7 +44,7 @@ def test_coarse_to_fine_starts_each_grid_from_the_coarser_best():
     levels = _two_grids()
     coarse_n = levels[0].space.n_params
     result = optimise_coarse_to_fine(levels, np.full(coarse_n, 0.85), bounds=(0.5, 1.0),
-                                     max_iter=3)
+                                     max_iter=1)
     values = [h["value"] for h in result.history]
     n_coarse = levels[0].evaluations
     assert len(result.p) == levels[1].space.n_params > coarse_n

@@ -13,6 +13,7 @@ junction spacing) against its +-Omega/2.
 
     python bench/director_relax.py              # prints the tables (CPU and wall seconds)
     python bench/director_relax.py --junctions  # per-junction Gauss-Bonnet, fine mesh
+    python bench/director_relax.py --template   # templates/spiral.toml: the relax report's junction disks
 """
 from __future__ import annotations
 
@@ -103,7 +104,50 @@ def run_junctions(thickness: float, *, element=0.25, arms=2, radius=5.0, lam_par
             "cpu_s": time.process_time() - cpu, "wall_s": time.time() - wall}
 
 
+def run_template(quality: str, thickness: float | None = None, start=None):
+    """templates/spiral.toml relaxed as ``maskgen relax`` does (``thickness`` None: its
+    default 0.02 L), its junction disks from :func:`maskgen.scenes.measure`; ``start``
+    (positions on the same mesh) replaces the scene's start."""
+    import dataclasses
+
+    from maskgen.api import build_pattern
+    from maskgen.scenes import build_scene, measure, relax_settings, run_preview
+    from maskgen.template_values import load_template
+    from maskgen.templates import resolve_template
+
+    cpu, wall = time.process_time(), time.time()
+    pattern, values, _ = load_template(resolve_template("templates/spiral.toml"))
+    source = build_pattern(pattern, **values)
+    settings = relax_settings(source, quality=quality, thickness=thickness)
+    sc = build_scene(source, settings)
+    if start is not None:
+        sc = dataclasses.replace(sc, start=start)
+    pv = run_preview(sc, tol=settings.tolerance, max_iter=400)
+    m = measure(pv)
+    return {"quality": quality, "t_mm": sc.thickness_mm, "vertices": sc.mesh.n_vertices,
+            "nit": pv.result.nit, "energy": pv.stretch_energy + pv.bend_energy,
+            "rho_mm": m["tip_radius_mm"], "outer_mm": m["junction_disk_outer_mm"],
+            "rows": [(t["point_deficit_deg"], t["predicted_deg"], t["measured_deg"]) for t in m["tips"]],
+            "x": pv.x, "cpu_s": time.process_time() - cpu, "wall_s": time.time() - wall}
+
+
 def main() -> None:
+    if "--template" in sys.argv:
+        print("quality  t_mm  start  vertices  nit  energy  rho-outer mm  junction: point / "
+              "predicted in disk / measured (deg), kink and tip of arm 1  cpu s  wall s")
+        for q in ("draft", "normal"):
+            r = run_template(q)
+            rows = "; ".join(f"{a:.1f} / {b:.2f} / {c:.2f}" for a, b, c in r["rows"][:2])
+            print(f"{q:7s}  {r['t_mm']:.2f}  scene  {r['vertices']:8d}  {r['nit']:3d}  {r['energy']:.4g}  "
+                  f"{r['rho_mm']:.3f}-{r['outer_mm']:.3f}  {rows}  {r['cpu_s']:.1f}  {r['wall_s']:.1f}",
+                  flush=True)
+        thin = run_template("draft", thickness=0.05)
+        for r, label in ((thin, "scene"), (run_template("draft", 0.2, start=thin["x"]), "t=0.05")):
+            rows = "; ".join(f"{a:.1f} / {b:.2f} / {c:.2f}" for a, b, c in r["rows"][:2])
+            print(f"draft    {r['t_mm']:.2f}  {label}  {r['vertices']:8d}  {r['nit']:3d}  {r['energy']:.4g}  "
+                  f"{r['rho_mm']:.3f}-{r['outer_mm']:.3f}  {rows}  {r['cpu_s']:.1f}  {r['wall_s']:.1f}",
+                  flush=True)
+        return
     if "--junctions" in sys.argv:
         print("t_mm  element  vertices  rho_mm  junction: point deficit / predicted in disk / measured (deg)  cpu s  wall s")
         for t in (0.05, 0.025):

@@ -271,6 +271,46 @@ def _dihedral_max_deg(x: np.ndarray, faces: np.ndarray, keep_vertex: np.ndarray)
     return float(np.degrees(np.arccos(cosang)).max())
 
 
+#: Junction disks on a patterned director: inner radius in elements at the junctions,
+#: and the outer radius as a multiple of it (:func:`_junction_disks`).
+JUNCTION_ELEMENTS, JUNCTION_BAND = 3.0, 2.0
+
+
+def _junction_disks(x: np.ndarray, mesh: Mesh, layout: Layout, defect: np.ndarray):
+    """Gauss-Bonnet about each junction of a layout on an azimuthal director, against
+    the curvature the design puts in that same disk (docs/director.md §5).
+
+    A disk about a junction there also holds the curved edges' share (the jump of
+    geodesic curvature, :func:`maskgen.director.curvature.azimuthal_edge_curvature`)
+    and, when it is wide, the neighbouring junctions: the prediction is
+    :func:`maskgen.director.curvature.junction_predictions`, not the point deficit.
+    The disk is resolved by the mesh: inner radius :data:`JUNCTION_ELEMENTS` times
+    the largest mean edge length at a junction vertex; measured and predicted are both
+    averaged over the disk radii from it to :data:`JUNCTION_BAND` times it (a linear
+    ramp weight), which averages out where the vertex set cuts the circle.  Returns
+    the inner radius (mm) and one dict per junction (degrees)."""
+    from maskgen.director.curvature import junction_predictions, ramp_weights
+
+    centres = np.array([[t.x_mm, t.y_mm] for t in layout.tips])
+    e = np.concatenate([mesh.faces[:, [0, 1]], mesh.faces[:, [1, 2]], mesh.faces[:, [2, 0]]])
+    length = np.hypot(*(mesh.points[e[:, 0]] - mesh.points[e[:, 1]]).T)
+    h = 0.0
+    for c in centres:
+        k = int(np.argmin(np.hypot(*(mesh.points - c).T)))
+        h = max(h, float(length[(e == k).any(axis=1)].mean()))
+    inner = JUNCTION_ELEMENTS * h
+    outer = JUNCTION_BAND * inner
+    pred = junction_predictions(layout, centres, inner, outer)
+    ok = np.isfinite(defect)
+    disks = []
+    for t, c, p in zip(layout.tips, centres, pred):
+        meas = ramp_weights(np.hypot(*(mesh.points[ok] - c).T), inner, outer) @ defect[ok]
+        disks.append({"x_mm": t.x_mm, "y_mm": t.y_mm, "predicted_deg": math.degrees(p),
+                      "measured_deg": math.degrees(float(meas)),
+                      "point_deficit_deg": math.degrees(t.angle_rad)})
+    return inner, disks
+
+
 def measure(preview: Preview) -> dict:
     """Measured shape quantities against the scene's theory (lengths mm, angles deg)."""
     s, x, mesh = preview.scene, preview.x, preview.scene.mesh
@@ -284,12 +324,18 @@ def measure(preview: Preview) -> dict:
             d = np.hypot(*(pts[:, None] - pts[None]).transpose(2, 0, 1))
             np.fill_diagonal(d, np.inf)
             radius = min(radius, 0.45 * float(d.min()))
-        out["tip_radius_mm"] = radius
         defect, _ = angle_defects(x, mesh.faces)  # once for all tips
-        out["tips"] = [{"x_mm": t.x_mm, "y_mm": t.y_mm, "predicted_deg": math.degrees(t.angle_rad),
-                        "measured_deg": math.degrees(total_curvature_near(
-                            x, mesh, (t.x_mm, t.y_mm), radius, defect))}
-                       for t in tips]
+        if (tips and lay.compatible and lay.director is not None
+                and lay.director.kind == "azimuthal"):
+            radius, disks = _junction_disks(x, mesh, lay, defect)
+            out["tip_radius_mm"], out["junction_disk_outer_mm"] = radius, JUNCTION_BAND * radius
+            out["tips"] = disks
+        else:
+            out["tip_radius_mm"] = radius
+            out["tips"] = [{"x_mm": t.x_mm, "y_mm": t.y_mm, "predicted_deg": math.degrees(t.angle_rad),
+                            "measured_deg": math.degrees(total_curvature_near(
+                                x, mesh, (t.x_mm, t.y_mm), radius, defect))}
+                           for t in tips]
         far = np.ones(mesh.n_vertices, bool)
         for p in pts:
             far &= np.hypot(*(mesh.points - p).T) > max(radius, 3 * s.thickness_mm)

@@ -126,7 +126,8 @@ def relax(ctx, thickness, quality, accuracy, mesh_size, tol, max_iter, model, se
           scene, director=None, center="0,0", director_dpi=None, sweep=(), scheduler=None):
     if sweep:
         sys.exit(run_sweep(ctx, sweep, scheduler, "output/relax-sweep"))
-    from maskgen.scenes import build_scene, relax_settings, run_scene, shape_format_for
+    from maskgen.scenes import (JUNCTION_BAND, JUNCTION_ELEMENTS, build_scene, relax_settings, run_scene,
+                                shape_format_for)
 
     speak_flags(ctx, (), RELAX_FLAGS)
     source = _scene(ctx, tuple(scene))
@@ -178,7 +179,23 @@ def relax(ctx, thickness, quality, accuracy, mesh_size, tol, max_iter, model, se
     for key, value in shape.measured.items():
         if key != "tips" and isinstance(value, float):
             click.echo(f"  {key} = {value:.6g}")
+    outer = shape.measured.get("junction_disk_outer_mm")
+    if outer is not None:  # a patterned director: per-disk predictions (scenes._junction_disks)
+        click.echo(f"  junctions: Gauss-Bonnet over disks of radius {shape.measured['tip_radius_mm']:.3g}"
+                   f"-{outer:.3g} mm (averaged; {JUNCTION_ELEMENTS:g}-"
+                   f"{JUNCTION_ELEMENTS * JUNCTION_BAND:g} elements) about each, predicted for that "
+                   "disk: the junctions and curved edges inside it (docs/director.md §5)")
+        t = shape.scene.thickness_mm
+        if outer < 10 * t:
+            click.echo(f"  note: the disks are only {outer / t:.2g} t across (t = {t:.3g} mm); a sheet "
+                       "this thick spreads a junction's curvature wider, so expect them to differ "
+                       "(a thinner --thickness compares closer)")
     for tip in shape.measured.get("tips", []):
+        if outer is not None:
+            click.echo(f"  junction at ({tip['x_mm']:.3g}, {tip['y_mm']:.3g}) mm: total curvature "
+                       f"{tip['measured_deg']:.2f} deg (predicted {tip['predicted_deg']:.2f}; "
+                       f"its own point deficit {tip['point_deficit_deg']:.2f})")
+            continue
         click.echo(f"  tip at ({tip['x_mm']:.3g}, {tip['y_mm']:.3g}) mm: total curvature "
                    f"{tip['measured_deg']:.3f} deg (predicted {tip['predicted_deg']:.3f})")
     if rep:

@@ -116,3 +116,31 @@ def curvature_within(layout, centre, radius_mm: float) -> float:
     tips = sum(t.angle_rad for t in layout.tips
                if math.hypot(t.x_mm - c[0], t.y_mm - c[1]) <= radius_mm)
     return float(tips + k[inside].sum())
+
+
+def ramp_weights(distance, inner_mm: float, outer_mm: float) -> np.ndarray:
+    """Weight 1 within ``inner_mm``, 0 beyond ``outer_mm``, linear between: the mean
+    over radii ``rho`` uniform in ``[inner, outer]`` of the disk ``d <= rho``'s
+    indicator (``inner == outer``: that disk)."""
+    d = np.asarray(distance, float)
+    if outer_mm <= inner_mm:
+        return (d <= inner_mm).astype(float)
+    return np.clip((outer_mm - d) / (outer_mm - inner_mm), 0.0, 1.0)
+
+
+def junction_predictions(layout, centres, inner_mm: float, outer_mm: float) -> np.ndarray:
+    """Predicted Gauss curvature (rad) about each of ``centres (M, 2)`` mm, averaged over
+    the disks of radius ``inner_mm .. outer_mm`` (:func:`ramp_weights`): the tips'
+    deficits and the edges' share (:func:`azimuthal_edge_curvature`, by chord
+    midpoint) -- :func:`curvature_within` averaged over those radii, the interface
+    segments found once for all centres.  Gauss-Bonnet on the relaxed surface
+    (the angle defects weighted the same way) should find it there."""
+    c = np.asarray(centres, float).reshape(-1, 2)
+    mid, k = azimuthal_edge_curvature(layout)
+    tips = np.array([[t.x_mm, t.y_mm] for t in layout.tips]).reshape(-1, 2)
+    tip_k = np.array([t.angle_rad for t in layout.tips])
+    out = np.empty(len(c))
+    for i, p in enumerate(c):
+        out[i] = (ramp_weights(np.hypot(*(tips - p).T), inner_mm, outer_mm) @ tip_k
+                  + ramp_weights(np.hypot(*(mid - p).T), inner_mm, outer_mm) @ k)
+    return out

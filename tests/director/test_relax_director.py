@@ -12,7 +12,8 @@ from maskgen.patterns.spiral import spiral
 from maskgen.relax.measure import angle_defects, total_curvature_near
 from maskgen.relax.mesh import mesh_layout
 from maskgen.relax.metric import director_onoff_metric, onoff_metric
-from maskgen.scenes import layout_scene, run_preview
+from maskgen.director.curvature import curvature_within
+from maskgen.scenes import layout_scene, measure, run_preview
 
 
 def test_uniform_field_gives_the_monodomain_metric():
@@ -85,6 +86,28 @@ def test_gauss_bonnet_about_the_centre_matches_the_prediction(relaxed_spirals):
     rhos = np.linspace(lay.params["core_mm"], 0.8 * lay.params["radius_mm"], 25)
     measured = np.mean([total_curvature_near(pv.result.x, sc.mesh, (0, 0), r, defect) for r in rhos])
     assert measured == pytest.approx(lay.predictions["centre_curvature_rad"], rel=0.05)
+
+
+def test_gauss_bonnet_about_each_junction_matches_its_disk(relaxed_spirals):
+    # measure(): each junction's disk (3-6 elements, radius-averaged) against the
+    # curvature the design puts in that disk -- the junctions and curved edges inside
+    # it (curvature_within averaged the same way), not the junction's point deficit
+    lay, sc, pv = relaxed_spirals["spiral"]
+    m = measure(pv)
+    rho = m["tip_radius_mm"]
+    assert 0.3 < rho < 1.0 and m["junction_disk_outer_mm"] == pytest.approx(2 * rho)
+    meas = np.array([t["measured_deg"] for t in m["tips"]])
+    pred = np.array([t["predicted_deg"] for t in m["tips"]])
+    point = np.array([t["point_deficit_deg"] for t in m["tips"]])
+    assert len(meas) == len(lay.tips) == 4
+    # the disk prediction by an independent route: curvature_within at each radius
+    radii = rho * (1 + (np.arange(60) + 0.5) / 60)  # midpoints of [rho, 2 rho]
+    for t, p in zip(lay.tips, pred):
+        within = [curvature_within(sc.layout, (t.x_mm, t.y_mm), r) for r in radii]
+        assert p == pytest.approx(math.degrees(np.mean(within)), abs=0.5)
+    # measured 2.6, 40.8, 3.6, 48.0 deg against 2.2, 48.3 (point deficits -18, +18)
+    assert np.abs(meas - pred).max() < 10.0
+    assert np.abs(meas - point).min() > 15.0
 
 
 def test_cli_relax_director_errors_are_one_line(tmp_path):

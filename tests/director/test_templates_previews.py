@@ -43,9 +43,9 @@ def test_shape_preview_plan_view_carries_the_deformed_line_field():
     from maskgen.render.shape_preview import _director_ticks
 
     lay = spiral(arms=2, radius=4.0, chord=0.1, rim_vertices=64)
-    from maskgen.relax.mesh import mesh_layout
+    from maskgen.relax.mesh import mesh_polygon
 
-    mesh = mesh_layout(lay, size=1.0)
+    mesh = mesh_polygon(lay.sheet, size=1.0)  # the ticks need faces over the sheet, not its interfaces
     flat = np.column_stack([mesh.points, np.zeros(len(mesh.points))])
     ticks = _director_ticks(flat, mesh.faces, mesh.points, lay.director)
     # undeformed: the ticks are the reference line field over the sheet

@@ -26,6 +26,13 @@ from maskgen.measurable import check_measurable, unmeasurable
 ANGLE_TOL_DEG = 0.1
 MISMATCH_TOL = 1e-3
 MIN_LENGTH_MM = 1e-3
+#: How far (mm) a vertex read back from a mask file may lie off the line it was on:
+#: DXF and GDSII store coordinates on a 1 nm grid, and GDSII writers cut polygons of
+#: more than 199 points, putting a new vertex on a chord (its cut coordinate on the
+#: grid, the other rounded, <= 0.5 nm) between two rounded ends (<= 0.71 nm each).
+#: A sheet-edge chord cut that way is still sheet edge, and a split interface chord
+#: is still one chord (docs/director.md §4).
+FILE_ROUNDING_MM = 2e-6
 
 
 @dataclass(frozen=True)
@@ -143,11 +150,12 @@ def check_geometry(lit: BaseGeometry, sheet: Polygon, material: Material, *,
     size = max(sheet.bounds[2] - sheet.bounds[0], sheet.bounds[3] - sheet.bounds[1])
     try:
         with np.errstate(over="raise", invalid="raise", divide="ignore"):
-            segs = interface_segments(lit, sheet, 1e-9 * size)
+            tol = FILE_ROUNDING_MM + 1e-9 * size
+            segs = interface_segments(lit, sheet, tol)
             if director is not None:  # chords of curves that a file's fracturing split
                 from maskgen.director.chords import merge_split_chords
 
-                segs = merge_split_chords(segs, 1e-6 + 1e-9 * size)
+                segs = merge_split_chords(segs, tol)
             vec = segs[:, 1] - segs[:, 0]
             length = np.hypot(vec[:, 0], vec[:, 1])
     except (FloatingPointError, shapely.errors.GEOSException) as exc:

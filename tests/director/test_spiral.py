@@ -90,3 +90,23 @@ def test_edge_chords_and_tips_add_up_to_the_closed_form():
         layout = spiral(**kw)
         total = curvature_within(layout, (0.0, 0.0), 0.999 * layout.params["radius_mm"])
         assert math.isclose(total, layout.predictions["centre_curvature_closed_form_rad"], rel_tol=1e-4)
+
+
+@pytest.mark.parametrize("arms", [1, 2])
+@pytest.mark.parametrize("fmt", ["svg", "dxf", "gds"])
+def test_written_spiral_passes_check_with_the_layouts_segments(tmp_path, fmt, arms):
+    # issue 12: GDSII cuts the one big lit polygon of 1 or 2 arms (> 199 points) and
+    # puts a vertex, rounded to 1 nm, on a rim chord; the checker took the two halves
+    # for interfaces and the joined chord (tangent to the director) for an offender
+    import gdstk
+    from maskgen.api import check_file, render_layout
+
+    layout = spiral(arms=arms, lit_fraction=0.8, radius=3.0)
+    path = tmp_path / f"s.{fmt}"
+    path.write_bytes(render_layout(layout, fmt))
+    if fmt == "gds":  # the file really is cut: more lit pieces than arms
+        lit = [p for p in gdstk.read_gds(str(path)).top_level()[0].polygons if p.layer == 2]
+        assert len(lit) > arms and max(len(p.points) for p in lit) <= 199
+    result = check_file(path)
+    assert result.success, result.offenders()[:2]
+    assert result.n_segments == check_layout(layout).n_segments

@@ -104,6 +104,19 @@ COARSE_FACTOR, COARSEST, COARSE_TOL, COARSE_MAX_ITER = 2.0, 0.25, 1e-5, 300
 #: faces lit by centroid: snap at normal, 1100 -> 84 vertices; the 1283-vertex level then
 #: took 50 iterations from it, 95 from flat (bench/RESULTS.md relax_scenes).
 COARSE_SHRINK = 0.6
+#: A director layout with no exact isometry seed relaxes its coarsest level first at
+#: ``CONTINUATION_FACTOR * t`` from the flat sheet, then at ``t`` from that shape
+#: (thickness continuation): the thinner sheet is nearly isometric (bending ~ t^2 against
+#: stretching, docs/physics.md), so it buckles into the deep branch, which the real sheet
+#: then keeps.  The spiral template at t = 0.2 mm otherwise stops on a branch of twice the
+#: energy (issue 11 item 4); 0.5 and 0.35 did not reach it.  The thin relaxation stops at
+#: ``CONTINUATION_TOL`` (it only has to pick the branch: 9 iterations, 71 at 1e-5).  The
+#: branch it picks depends on the mesh (the spiral on 4 mm elements: the flat start lands
+#: low, the continuation high), so the direct relaxation is run too and the lower energy
+#: at ``t`` is kept.  Not for on/off layouts on a
+#: uniform director: the bi-strips landed higher and slower with it, the snap no lower
+#: (bench/RESULTS.md relax_continuation).  ``None`` turns it off.
+CONTINUATION_FACTOR, CONTINUATION_TOL = 0.25, 1e-3
 
 
 def layout_scene(layout: Layout, *, thickness: float, element_size: float,
@@ -137,7 +150,8 @@ def layout_scene(layout: Layout, *, thickness: float, element_size: float,
     metric = metric_of(mesh, layout, t)
     start = start_label = None
     smooth = pattern is not None and pattern.isometry is not None and pattern.smooth_start
-    if pattern is not None and pattern.isometry is not None:
+    pattern_isometry = None if pattern is None else pattern.isometry
+    if pattern_isometry is not None:
         seed, name = pattern.isometry(layout, mesh.points), pattern.seed_name
     else:
         seed, name = np.column_stack([mesh.points, np.zeros(len(mesh.points))]), "flat"
@@ -148,15 +162,40 @@ def layout_scene(layout: Layout, *, thickness: float, element_size: float,
         # no smooth isometry: start from this layout relaxed on a mesh twice as coarse
         coarse = layout_scene(source, thickness=t, element_size=COARSE_FACTOR * element_size,
                               finer_vertices=mesh.n_vertices)
-        relaxed = relax(ShellEnergy(coarse.mesh, coarse.metric),
-                        coarse.seed if coarse.start is None else coarse.start,
-                        tol=COARSE_TOL, max_iter=COARSE_MAX_ITER)
+        relaxed, _, thin = coarse_relaxation(
+            coarse, continuation=pattern_isometry is None and source.director is not None)
         start = interpolate(coarse.mesh, relaxed.x, mesh.points)
         blurred = " ignoring the interfaces" if not np.any(coarse.mesh.region) else ""
         start_label = (f"relaxed first on a {coarse.mesh.n_vertices}-vertex mesh{blurred} "
-                       f"({relaxed.nit} iterations) and interpolated")
+                       f"({relaxed.nit} iterations{thin}) and interpolated")
     return Scene("onoff", mesh, metric, seed, name, length, t, layout=layout,
                  predictions=dict(layout.predictions), start=start, start_label=start_label)
+
+
+def coarse_relaxation(coarse: Scene, *, continuation: bool = False):
+    """``(kept, direct, text)``: ``coarse`` relaxed from its start to ``COARSE_TOL``
+    (``direct``) and, with ``continuation`` on a coarsest level (started from its seed) and
+    :data:`CONTINUATION_FACTOR` set, also via its relaxation at ``CONTINUATION_FACTOR * t``;
+    ``kept`` is the lower in energy at ``t``, ``text`` says what was done."""
+    x0 = coarse.seed if coarse.start is None else coarse.start
+    direct = relax(ShellEnergy(coarse.mesh, coarse.metric), x0, tol=COARSE_TOL,
+                   max_iter=COARSE_MAX_ITER)
+    if not continuation or CONTINUATION_FACTOR is None or coarse.start is not None:
+        return direct, direct, ""
+    if coarse.layout.director is not None:
+        from maskgen.relax.metric import director_onoff_metric as metric_of
+    else:
+        metric_of = onoff_metric
+    t_thin = CONTINUATION_FACTOR * coarse.thickness_mm
+    first = relax(ShellEnergy(coarse.mesh, metric_of(coarse.mesh, coarse.layout, t_thin)), x0,
+                  tol=CONTINUATION_TOL, max_iter=COARSE_MAX_ITER)
+    other = relax(ShellEnergy(coarse.mesh, coarse.metric), first.x, tol=COARSE_TOL,
+                  max_iter=COARSE_MAX_ITER)
+    kept = other if other.energy < direct.energy else direct
+    text = (f"; via t = {t_thin:g} mm ({first.nit} + {other.nit} iterations, energy "
+            f"{other.energy:.4g} against {direct.energy:.4g} directly): "
+            f"{'kept' if kept is other else 'not kept'}")
+    return kept, direct, text
 
 
 def disk_scene(design, *, thickness: float, element_size: float,

@@ -35,7 +35,7 @@ import numpy as np
 
 from maskgen.design.objective import bump, cone, dimples, sphere
 from maskgen.design.optimize import DesignProblem, optimise_coarse_to_fine, optimise_design
-from maskgen.design.setup import make_mesh
+from maskgen.design.setup import curvature_start, make_mesh
 from maskgen.design.space import design_space, director_angle
 from maskgen.disk.closed_forms import sphere_R
 from maskgen.relax import MetricField, ShellEnergy, relax
@@ -149,9 +149,10 @@ C2F_HEAD = [MONO_HEAD[0].replace("| status it / relax", "| status it (limit) / r
             + " z mm at (0, 0) (target) | mean z at (+-5, +-5) (target) |", MONO_HEAD[1] + "---|---|"]
 
 
-def _monodomain_c2f(target, settings) -> list[str]:
-    """Coarse-to-fine over the design grid (optimise_coarse_to_fine): the start heuristic on
-    the coarsest grid, each finer level from the coarser best design and shape."""
+def _monodomain_c2f(target, settings, start: str = "heuristic") -> list[str]:
+    """Coarse-to-fine over the design grid (optimise_coarse_to_fine): the start heuristic
+    (or ``start="curvature"``: setup.curvature_start, the linearised Gauss curvature solve)
+    on the coarsest grid, each finer level from the coarser best design and shape."""
     rows = []
     for size, t, resolutions, smooth, bounds, max_iter in settings:
         mesh = make_mesh("square", 20.0, size)
@@ -161,6 +162,8 @@ def _monodomain_c2f(target, settings) -> list[str]:
         lo, hi = bounds
         h = np.abs(target(levels[0].space.node_xy)[0]) / target.height
         p0 = lo + (hi - lo) * (0.5 + 0.33 * np.clip(h, 0, 1))
+        if start == "curvature":
+            p0 = curvature_start(levels[0].space, target, lo, hi)
         cpu = time.process_time()
         result = optimise_coarse_to_fine(levels, p0, bounds=bounds, max_iter=max_iter,
                                          callback=lambda k, ev: print(
@@ -186,6 +189,38 @@ def case_bump_c2f() -> list[str]:
     return C2F_HEAD + _monodomain_c2f(bump(height=1.0, width=10.0),
                                        [(1.25, 0.2, (10.0, 5.0, 2.5), 0.0, (0.4786, 1.0), 40),
                                         (1.25, 0.2, (10.0, 5.0, 2.5), 0.0, (0.4786, 1.0), 150)])
+
+
+def case_bump_c2f_smooth() -> list[str]:
+    return C2F_HEAD + _monodomain_c2f(bump(height=1.0, width=10.0),
+                                       [(1.25, 0.2, (10.0, 5.0, 2.5), s, (0.4786, 1.0), 40)
+                                        for s in (0.1, 1.0)])
+
+
+def case_bump_kstart() -> list[str]:
+    """The curvature start (setup.curvature_start) coarse to fine and on the finest grid alone."""
+    target = bump(height=1.0, width=10.0)
+    return C2F_HEAD + _monodomain_c2f(target, [(1.25, 0.2, (10.0, 5.0, 2.5), 0.0, (0.4786, 1.0), 40),
+                                               (1.25, 0.2, (2.5,), 0.0, (0.4786, 1.0), 40)],
+                                      start="curvature")
+
+
+def case_bump_onegrid() -> list[str]:
+    """The start heuristic on the finest grid alone (bump_kstart's second row, other start)."""
+    return C2F_HEAD + _monodomain_c2f(bump(height=1.0, width=10.0),
+                                       [(1.25, 0.2, (2.5,), 0.0, (0.4786, 1.0), 40)])
+
+
+def case_bump_kstart_long() -> list[str]:
+    return C2F_HEAD + _monodomain_c2f(bump(height=1.0, width=10.0),
+                                       [(1.25, 0.2, (10.0, 5.0, 2.5), 0.0, (0.4786, 1.0), 150)],
+                                       start="curvature")
+
+
+def case_dimples_kstart() -> list[str]:
+    return C2F_HEAD + _monodomain_c2f(dimples(nx=2, ny=2, pitch=10.0, depth=1.0),
+                                       [(1.25, 0.2, (5.0, 2.5), 0.0, (0.4786, 1.0), 40)],
+                                       start="curvature")
 
 
 def case_dimples_c2f() -> list[str]:
@@ -365,6 +400,16 @@ CASES = {"sphere": ("design_validation sphere-cap recovery (azimuthal disk)", ca
                           case_conditioning),
          "bump_c2f": ("design_validation monodomain bump, coarse-to-fine design grids",
                       case_bump_c2f),
+         "bump_c2f_smooth": ("design_validation monodomain bump, coarse-to-fine, smoothness "
+                             "weight > 0", case_bump_c2f_smooth),
+         "bump_kstart": ("design_validation monodomain bump, start from the target's Gauss "
+                         "curvature", case_bump_kstart),
+         "bump_onegrid": ("design_validation monodomain bump, one 2.5 mm design grid, start "
+                          "heuristic", case_bump_onegrid),
+         "bump_kstart_long": ("design_validation monodomain bump, start from the target's Gauss "
+                              "curvature, 150 iterations", case_bump_kstart_long),
+         "dimples_kstart": ("design_validation monodomain 2x2 dimples, start from the target's "
+                            "Gauss curvature", case_dimples_kstart),
          "dimples_c2f": ("design_validation monodomain 2x2 dimples, coarse-to-fine design grids",
                          case_dimples_c2f)}
 

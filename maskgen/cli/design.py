@@ -104,7 +104,8 @@ def design(ctx, target, counts, out, report, error_map, mesh_out, force, toleran
     from maskgen.calibration.sources import load_calibration
     from maskgen.design import outputs as design_outputs
     from maskgen.design.optimize import optimise_coarse_to_fine
-    from maskgen.design.setup import build_problem, coarse_to_fine
+    from maskgen.design.setup import build_problem, coarse_to_fine, curvature_fit
+    from maskgen.design.space import Nodes
     from maskgen.fileio import atomic_write, check_writable
     from maskgen.relax.meshio_out import obj_bytes
 
@@ -167,6 +168,10 @@ def design(ctx, target, counts, out, report, error_map, mesh_out, force, toleran
         "at_bounds_fraction": float(((result.p <= setup.bounds[0] + 1e-9)
                                      | (result.p >= setup.bounds[1] - 1e-9)).mean()),
     }
+    if str(setup.values.get("director") or "x") in ("x", "uniform") and space.nodes is Nodes.GRID:
+        # How much of the target's Gauss curvature a bounded design on this grid makes to
+        # first order (docs/design.md §4): near 1 says the gap is not the bounds or K.
+        summary["curvature_explained"] = curvature_fit(space, setup.target, *setup.bounds)[1]
     provenance = {"command": "maskgen design", "version": __version__,
                   "target": {"name": setup.target.name, **setup.target.params},
                   "calibration": {"source": cal_source, "sha256": cal_sha},
@@ -207,4 +212,10 @@ def design(ctx, target, counts, out, report, error_map, mesh_out, force, toleran
         click.echo(f"maskgen: the target is not reached: gap RMS {100 * result.rms_rel:.2f} % > "
                    f"--tolerance {100 * tolerance:.2f} % of the height (see the error map: one "
                    "lambda_par field with this director may not make this shape)", err=True)
+        if "curvature_explained" in summary:
+            click.echo(f"maskgen: a bounded lambda_par on this grid makes "
+                       f"{100 * summary['curvature_explained']:.1f} % of the target's Gauss "
+                       "curvature to first order; the rest of the gap is the shape that "
+                       "curvature leaves free (bending, other equilibria: docs/design.md §4)",
+                       err=True)
         sys.exit(EXIT_FAILED_CHECK)

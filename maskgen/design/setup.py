@@ -13,6 +13,8 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from maskgen.design import objective
 from maskgen.design.objective import HeightTarget
@@ -156,8 +158,10 @@ def build_problem(values: Mapping[str, Any], lambda_range: tuple[float, float]) 
 
     The start: uniform mid-range ``lam_par`` for a non-uniform director (a cone on an
     azimuthal disk); on a uniform one a flat sheet has no first-order response out of
-    plane, so the start is lighter where the target is far from its base
-    (``lam = lo + (hi - lo) (0.5 + 0.33 |h| / H)``, more area there: it bulges).
+    plane, so on a design grid the start is :func:`curvature_start` (the linearised
+    Gauss curvature solved for the target's), otherwise lighter where the target is far
+    from its base (``lam = lo + (hi - lo) (0.5 + 0.33 |h| / H)``, more area there: it
+    bulges; :func:`coarse_to_fine` starts its coarsest grid so).
     """
     v = dict(values)
     size = float(v["size"])
@@ -190,7 +194,87 @@ def build_problem(values: Mapping[str, Any], lambda_range: tuple[float, float]) 
     return DesignSetup(problem, space, target, p0, (lo, hi), v)
 
 
-def _start(space: DesignSpace, target: HeightTarget, uniform: bool, lo: float, hi: float):
+def target_gauss_curvature(target: HeightTarget, xy: np.ndarray, step: float = 1e-3) -> np.ndarray:
+    """Gauss curvature ``(P,)`` 1/mm^2 of the graph ``z = h(x, y)`` at ``xy (P, 2)``:
+    ``K = (h_xx h_yy - h_xy^2) / (1 + |grad h|^2)^2`` (docs/design.md §3), the second
+    derivatives by central differences (``step`` mm) of the target's own gradient."""
+    xy = np.asarray(xy, float)
+    ex, ey = np.array([step, 0.0]), np.array([0.0, step])
+    _, hx, hy = target(xy)
+    _, hx_p, hy_p = target(xy + ex)
+    _, hx_m, hy_m = target(xy - ex)
+    _, hxy_p, hyy_p = target(xy + ey)
+    _, hxy_m, hyy_m = target(xy - ey)
+    hxx = (hx_p - hx_m) / (2 * step)
+    hyy = (hyy_p - hyy_m) / (2 * step)
+    hxy = 0.5 * ((hy_p - hy_m) + (hxy_p - hxy_m)) / (2 * step)
+    return (hxx * hyy - hxy ** 2) / (1 + hx ** 2 + hy ** 2) ** 2
+
+
+def curvature_start(space: DesignSpace, target: HeightTarget, lo: float, hi: float, *,
+                    regulariser: float = 1e-2) -> np.ndarray:
+    """:func:`curvature_fit`'s design."""
+    return curvature_fit(space, target, lo, hi, regulariser=regulariser)[0]
+
+
+def curvature_fit(space: DesignSpace, target: HeightTarget, lo: float, hi: float, *,
+                  regulariser: float = 1e-2) -> tuple[np.ndarray, float]:
+    """A monodomain start (director along x) from the target's Gauss curvature.
+
+    Linearised about a uniform ``lam0 = (lo + hi) / 2``, ``lam = lam0 (1 + u)``, the Gauss
+    curvature of ``diag(lam^2, lam^(-2 nu))`` is ``K = nu lam0^-2 u_XX - lam0^(2 nu) u_YY``
+    (docs/design.md §4).  On the design grid (second differences at interior nodes) this is
+    solved for ``u`` in least squares against the target's ``K`` averaged over each node's
+    hat function (at the relaxed position ``(lam0 X, lam0^-nu Y)`` of each face centroid),
+    with ``regulariser`` times the squared node differences (the wave operator's null
+    modes) and ``1e-3`` that times ``u^2`` (its mean); clipped to ``[lo, hi]``.
+
+    Returns the design and the fraction of the target's nodal ``K`` (sum of squares over
+    the interior nodes) that the linearised curvature of the clipped design explains,
+    ``1 - |A u - K|^2 / |K|^2`` (1 when no interior node carries curvature).
+    """
+    nu = space.nu
+    lam0 = 0.5 * (lo + hi)
+    xy, s = space.node_xy, space.resolution
+    n = len(xy)
+    ij = np.rint((xy - xy.min(axis=0)) / s).astype(int)
+    mesh = space.mesh
+    cent = mesh.centroids()
+    area = mesh.face_areas()
+    k_face = target_gauss_curvature(target, cent * np.array([lam0, lam0 ** -nu]))
+    w = space._w_centroid.T.multiply(area[None, :]).tocsr()
+    mass = np.asarray(w.sum(axis=1)).ravel()
+    k_node = np.where(mass > 0, (w @ k_face) / np.where(mass > 0, mass, 1.0), 0.0)
+    a, b = nu / lam0 ** 2, lam0 ** (2 * nu)
+    lookup = np.full(tuple(ij.max(axis=0) + 3), -1)
+    lookup[ij[:, 0] + 1, ij[:, 1] + 1] = np.arange(n)
+    nb = np.stack([lookup[ij[:, 0] + 1 + di, ij[:, 1] + 1 + dj]
+                   for di, dj in ((-1, 0), (1, 0), (0, -1), (0, 1))], 1)
+    inner = np.flatnonzero(np.all(nb >= 0, axis=1))
+    m = len(inner)
+    op = sp.csr_matrix((np.concatenate([np.full(2 * m, a), np.full(2 * m, -b),
+                                        np.full(m, 2 * b - 2 * a)]),
+                        (np.concatenate([np.tile(np.arange(m), 4), np.arange(m)]),
+                         np.concatenate([nb[inner, 0], nb[inner, 1], nb[inner, 2], nb[inner, 3],
+                                         inner]))), shape=(m, n))
+    k_rhs = s * s * k_node[inner]
+    pairs = space.neighbours
+    diff = sp.csr_matrix((np.concatenate([np.ones(len(pairs)), -np.ones(len(pairs))]),
+                          (np.tile(np.arange(len(pairs)), 2), pairs.T.ravel())),
+                         shape=(len(pairs), n))
+    normal = (op.T @ op + regulariser * (diff.T @ diff)
+              + 1e-3 * regulariser * sp.identity(n)).tocsc()
+    u = spla.spsolve(normal, op.T @ k_rhs)
+    p = np.clip(lam0 * (1 + u), lo, hi)
+    total = float(k_rhs @ k_rhs)
+    miss = op @ (p / lam0 - 1) - k_rhs
+    return p, (1.0 - float(miss @ miss) / total if total > 0 else 1.0)
+
+
+def _start(space: DesignSpace, target: HeightTarget, uniform: bool, lo: float, hi: float,
+           curvature: bool = True):
+    if uniform and curvature and space.nodes is Nodes.GRID:
+        return curvature_start(space, target, lo, hi)
     if uniform:
         h = np.abs(target(space.node_xy)[0]) / max(target.height, 1e-300)
         return lo + (hi - lo) * (0.5 + 0.33 * np.clip(h, 0, 1))
@@ -219,4 +303,7 @@ def coarse_to_fine(setup: DesignSetup, max_levels: int = 3) -> tuple[list[Design
                                       smoothness=v["smoothness"]))
     problems.append(setup.problem)
     uniform = str(v.get("director") or "x") in ("x", "uniform")
-    return problems, _start(problems[0].space, setup.target, uniform, *setup.bounds)
+    # Coarse to fine the lifted-height start did better than the curvature start (3.23 %
+    # against 4.63 % RMS for the bump, bench/RESULTS.md): the curvature start is for one grid.
+    return problems, _start(problems[0].space, setup.target, uniform, *setup.bounds,
+                            curvature=count == 1)

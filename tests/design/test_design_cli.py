@@ -36,6 +36,9 @@ def test_bump_goes_to_map_report_error_map_mesh_and_frames_and_a_missed_toleranc
     lo, hi = summary["lambda_used"]
     cal_lo, cal_hi = summary["lambda_calibration"]
     assert cal_lo <= lo <= hi <= min(cal_hi, 1.0)
+    # The linearised curvature of a bounded design makes the bump's K (setup.curvature_fit).
+    assert 0.99 < summary["curvature_explained"] <= 1.0
+    assert "of the target's Gauss curvature" in res.output
     with Image.open(tmp_path / "b.png") as im:
         assert im.mode == "L" and round(im.info["dpi"][0]) == 100
         assert json.loads(im.info["maskgen"])["calibration"]["source"] == "demo"

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
@@ -82,9 +83,15 @@ def read_png_target(path: Path, height_scale: float | None) -> HeightTarget:
     if height_scale is None or not (math.isfinite(float(height_scale)) and float(height_scale) > 0):
         raise DesignError(f"height_scale={height_scale!r}: a PNG target needs --height-scale MM > 0 "
                           "(the height of full-scale white)")
-    with Image.open(path) as im:
-        dpi = im.info.get("dpi")
-        data = np.asarray(im.convert("I") if im.mode not in ("I;16", "I") else im, dtype=np.float64)
+    try:
+        with warnings.catch_warnings():  # Pillow's bomb warning: maskgen.resources' estimate decides
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            im = Image.open(path)
+        with im:
+            dpi = im.info.get("dpi")
+            data = np.asarray(im.convert("I") if im.mode not in ("I;16", "I") else im, dtype=np.float64)
+    except (OSError, ValueError, Image.DecompressionBombError) as exc:
+        raise FileFormatError(f"{path}: not a readable PNG height map ({exc})") from None
     if not dpi or not all(d > 0 for d in dpi):
         raise FileFormatError(f"{path}: the PNG has no DPI (pHYs): its pixel size is unknown")
     full = 65535.0 if data.max() > 255 else 255.0

@@ -32,3 +32,28 @@ def test_png_target_needs_its_height_scale(tmp_path):
     Image.fromarray(np.zeros((8, 8), np.uint16)).save(tmp_path / "t.png", dpi=(100, 100))
     with pytest.raises(DesignError, match="height-scale"):
         make_target({"target": str(tmp_path / "t.png"), "size": 4})
+
+
+def _png_header_only(width: int, height: int) -> bytes:
+    """A PNG whose header claims ``width x height`` grey pixels, with no image data."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IEND", b"")
+
+
+@pytest.mark.parametrize("size", [(20000, 10000), (40, 40)])
+def test_unreadable_or_huge_png_target_is_one_line_not_a_traceback(tmp_path, size):
+    # 200 Mpx is past Pillow's decompression-bomb limit (a DecompressionBombError, not an
+    # OSError); 40 x 40 with no image data is a truncated file.
+    from maskgen.design.setup import read_png_target
+    from maskgen.errors import FileFormatError
+
+    path = tmp_path / "t.png"
+    path.write_bytes(_png_header_only(*size))
+    with pytest.raises(FileFormatError, match="not a readable PNG height map"):
+        read_png_target(path, 1.0)

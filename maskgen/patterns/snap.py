@@ -430,7 +430,8 @@ def _snap_on_field(points, field, *, lam_par, nu, tooth, closed, corner_deg, min
     from maskgen.patterns.snap_director import apex_heights
 
     stations = _stations(curve, tooth, corner_deg, closed)
-    target = LineString(curve)
+    from maskgen.patterns._distance import hausdorff_mm
+
     best = None
     for shift in (False, True):
         st = stations
@@ -456,7 +457,7 @@ def _snap_on_field(points, field, *, lam_par, nu, tooth, closed, corner_deg, min
             raise
         zz = snapped.points
         line = LineString(zz)
-        score = (not line.is_simple, float(shapely.hausdorff_distance(line, target)))
+        score = (not line.is_simple, hausdorff_mm(zz, curve))  # the same value, by a spatial index
         if best is None or score < best[0]:
             best = (score, snapped)
     (_, dev), snapped = best

@@ -29,7 +29,8 @@ a CSV grid of x_mm,y_mm,z_mm rows. The unknown is lambda_par on a design grid
 step relaxes the shell (warm-started), measures the gap to the target after a rigid
 alignment, and takes the adjoint gradient; L-BFGS-B moves the design. Ctrl-C stops
 with the best design so far written. A target the single lambda_par field cannot
-reach is reported as such: with --tolerance the exit code is 1, outputs still written.
+reach is reported as such: with --tolerance the exit code is 1 when the gap is above it,
+without it 1 when the optimiser did not converge; outputs are written either way.
 
 \b
 Examples:
@@ -43,7 +44,9 @@ Examples:
 @click.option("--sheet", type=click.Choice(["square", "disk"]), default=None,
               help="Sheet outline. [default: square for --director x, disk otherwise]")
 @click.option("--director", default="x", show_default=True,
-              help="Director field: x (monodomain) or azimuthal (concentric, about the centre).")
+              help="Director field, about the sheet centre: x (monodomain), azimuthal (concentric), "
+                   "radial, spiral:ANGLE (deg from radial), uniform:DEG, or a CSV grid "
+                   "x_mm,y_mm,angle_deg.")
 @click.option("--height", type=FiniteRange(0.0, None, min_open=True), default=None,
               help="bump/ridge height, mm. [default: width / 10]")
 @click.option("--width", type=FiniteRange(0.0, None, min_open=True), default=None,
@@ -218,4 +221,9 @@ def design(ctx, target, counts, out, report, error_map, mesh_out, force, toleran
                        "curvature to first order; the rest of the gap is the shape that "
                        "curvature leaves free (bending, other equilibria: docs/design.md §4)",
                        err=True)
+        sys.exit(EXIT_FAILED_CHECK)
+    if tolerance is None and result.status != "converged":
+        click.echo(f"maskgen: the design did not converge ({result.message}); the best design so "
+                   "far is written (raise --max-iter, or give --tolerance FRACTION to accept a gap)",
+                   err=True)
         sys.exit(EXIT_FAILED_CHECK)

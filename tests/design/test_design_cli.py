@@ -73,14 +73,16 @@ def test_four_case_sweep_on_a_local_dask_cluster(run, tmp_path):
     res = run("design", "bump", *TINY, "--max-iter", "1", "--mesh-size", "2", "--out", "s/b.png",
               "--report",
               "--sweep", "thickness=0.04,0.08", "--sweep", "smoothness=0,1")
-    assert res.exit_code == 0, res.output
+    # One iteration does not converge: every case exits 1 (its best design written), and
+    # the sweep exits with the largest of its cases' codes.
+    assert res.exit_code == 1, res.output
     root = tmp_path / "s" / "b-sweep"
     rows = list(csv.DictReader((root / "summary.csv").open()))
     assert [r["case"] for r in rows] == [f"case-{k:03d}" for k in range(4)]
     assert {(r["thickness"], r["smoothness"]) for r in rows} == {
         ("0.04", "0"), ("0.04", "1"), ("0.08", "0"), ("0.08", "1")}
     for r in rows:
-        assert r["exit_code"] == "0" and float(r["rms_rel"]) > 0
+        assert r["exit_code"] == "1" and float(r["rms_rel"]) > 0
         report = json.loads((root / r["case"] / "b.json").read_text())
         assert report["parameters"]["thickness"] == float(r["thickness"])
         assert report["parameters"]["smoothness"] == float(r["smoothness"])

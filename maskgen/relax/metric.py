@@ -230,6 +230,20 @@ def _check_mesh(mesh: object) -> Mesh:
     return mesh
 
 
+def _lit_faces(mesh: Mesh, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+    """Face centroids ``(F, 2)`` and which faces are lit ``(F,) bool`` (centroid inside
+    ``layout.lit``), checked against the mesh's own region labels where it has them."""
+    centroids = mesh.centroids()
+    lit = shapely.contains_xy(layout.lit, centroids[:, 0], centroids[:, 1])
+    if np.any(mesh.region != 0):
+        disagree = int(np.sum(lit != (mesh.region == 1)))
+        if disagree:
+            raise GeometryError(
+                f"mesh region labels disagree with the layout's lit region on {disagree} of "
+                f"{mesh.n_faces} faces: was the mesh made for another layout?")
+    return centroids, lit
+
+
 def onoff_metric(mesh: Mesh, layout: Layout, thickness: float | np.ndarray) -> MetricField:
     """Target metric of an on/off layout (docs/physics.md §1 and §3).
 
@@ -263,14 +277,7 @@ def onoff_metric(mesh: Mesh, layout: Layout, thickness: float | np.ndarray) -> M
     if not isinstance(layout, Layout):
         raise GeometryError(f"layout must be a maskgen Layout; got {type(layout).__name__}")
     t = face_thickness(thickness, mesh.n_faces)
-    centroids = mesh.centroids()
-    lit = shapely.contains_xy(layout.lit, centroids[:, 0], centroids[:, 1])
-    if np.any(mesh.region != 0):
-        disagree = int(np.sum(lit != (mesh.region == 1)))
-        if disagree:
-            raise GeometryError(
-                f"mesh region labels disagree with the layout's lit region on {disagree} of "
-                f"{mesh.n_faces} faces: was the mesh made for another layout?")
+    centroids, lit = _lit_faces(mesh, layout)
     material = layout.material
     abar = np.broadcast_to(np.eye(2), (mesh.n_faces, 2, 2)).copy()
     abar[lit] = director_metric(np.float64(layout.director_rad), np.float64(material.lam_par),
@@ -416,14 +423,7 @@ def director_onoff_metric(mesh: Mesh, layout: Layout, thickness: float | np.ndar
     if field is None:
         return onoff_metric(mesh, layout, thickness)
     t = face_thickness(thickness, mesh.n_faces)
-    centroids = mesh.centroids()
-    lit = shapely.contains_xy(layout.lit, centroids[:, 0], centroids[:, 1])
-    if np.any(mesh.region != 0):
-        disagree = int(np.sum(lit != (mesh.region == 1)))
-        if disagree:
-            raise GeometryError(
-                f"mesh region labels disagree with the layout's lit region on {disagree} of "
-                f"{mesh.n_faces} faces: was the mesh made for another layout?")
+    centroids, lit = _lit_faces(mesh, layout)
     material = layout.material
 
     def metric_at(xy: np.ndarray) -> np.ndarray:

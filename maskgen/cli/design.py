@@ -99,7 +99,6 @@ def design(ctx, target, counts, out, report, error_map, mesh_out, force, toleran
            max_iter, calibration, sweep, scheduler, **values):
     if sweep:
         sys.exit(run_sweep(ctx, sweep, scheduler, "output/design-sweep"))
-    import gc
 
     import numpy as np
 
@@ -146,7 +145,6 @@ def design(ctx, target, counts, out, report, error_map, mesh_out, force, toleran
     start = time.perf_counter()
 
     def progress(k, ev):
-        gc.collect()  # a step's shell is a reference cycle: freed now (it piled up 1.8 MiB a step)
         click.echo(f"  relax {k:3d}: gap RMS {ev.distance.rms:.4g} mm "
                    f"({100 * ev.distance.rms / setup.target.height:.2f} %), {ev.relax_nit} Newton "
                    f"steps, {time.perf_counter() - start:.1f} s", err=True)

@@ -32,6 +32,7 @@ has no hinge.
 from __future__ import annotations
 
 import enum
+import weakref
 from dataclasses import dataclass
 from typing import Mapping
 
@@ -381,7 +382,7 @@ class StretchTerm:
     name = "stretch"
 
     def __init__(self, shell: ShellEnergy) -> None:
-        self.shell = shell
+        self.shell = weakref.proxy(shell)  # the shell holds its terms: no reference cycle
         self.g = _sym_inv(shell.abar_e)                                       # abar_e^-1
         self.k = shell.target_areas * shell.metric.thickness / 8.0
         self.map = shell.block_map(shell.mesh.faces)
@@ -411,7 +412,7 @@ class BendTerm:
     name = "bend"
 
     def __init__(self, shell: ShellEnergy) -> None:
-        self.shell = shell
+        self.shell = weakref.proxy(shell)  # the shell holds its terms: no reference cycle
         topo = shell.topology
         self.k = _bending.quadratic_form(shell.mesh.points, shell.mesh.faces, shell.metric.abar,
                                          topo, shell.target_areas, shell.metric.thickness,

@@ -266,3 +266,29 @@ def test_angle_map_predicts_the_dihedral_angles_of_a_shallow_quadratic_surface(r
         inner = topo.face_hinge[f] >= 0
         np.testing.assert_allclose(ell[f][inner] @ b * eps,
                                    theta[topo.face_hinge[f][inner]], rtol=1e-6, atol=1e-15)
+
+
+def test_a_shell_is_freed_by_reference_counting_alone():
+    # Its terms point back at it weakly: a design step's shell (one per relaxation) must not
+    # wait for the cyclic garbage collector (it piled up ~1.8 MiB a step in maskgen design).
+    import gc
+    import weakref
+
+    from maskgen import disk
+    from maskgen.relax import ShellEnergy
+    from maskgen.relax.mesh import mesh_disk
+    from maskgen.relax.metric import azimuthal_metric
+
+    d = disk.design(disk.SphereCap(curvature_radius=7.0), 10.0)
+    mesh = mesh_disk(10.0, size=5.0)
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        shell = ShellEnergy(mesh, azimuthal_metric(mesh, d.lambda_at, d.nu, 0.1))
+        assert shell.terms
+        ref = weakref.ref(shell)
+        del shell
+        assert ref() is None
+    finally:
+        if enabled:
+            gc.enable()
